@@ -1,0 +1,206 @@
+"""Equations of motion of the elastic airplane in mean axes (Waszak & Schmidt 1988).
+
+`derivatives` is the executive: the order of the sub-models is readable in it
+(atmosphere -> air data -> generalized forces -> rigid and modal equations ->
+kinematics).  Everything is flat-Earth, no wind: air-relative velocity is the
+CG velocity.
+
+Controls vector u = [surface_1 .. surface_k (rad), throttle (0..1)].
+"""
+
+import math
+
+import numpy as np
+
+from server.core import params as P
+from server.core import state as S
+from server.core.atmosphere import RHO0, atmosphere
+from server.core.jit import kernel
+
+
+@kernel
+def air_data(x, p):
+    """Airspeed, alpha, beta, density, speed of sound, dynamic pressure."""
+    u, v, w = x[S.VEL_U], x[S.VEL_V], x[S.VEL_W]
+    _, _, rho, sound = atmosphere(-x[S.POS_D])
+    airspeed = math.sqrt(u * u + v * v + w * w)
+    alpha = math.atan2(w, u)
+    beta = math.asin(v / airspeed) if airspeed > 0.0 else 0.0
+    qbar = 0.5 * rho * airspeed * airspeed
+    return airspeed, alpha, beta, rho, sound, qbar
+
+
+@kernel
+def thrust_magnitude(throttle, rho, p):
+    """Thrust from throttle: max thrust scaled by a density lapse (rho/rho0)^k."""
+    sc = p.scalars
+    return throttle * sc[P.S_MAX_THRUST] * (rho / RHO0) ** sc[P.S_THRUST_DENSITY_EXP]
+
+
+@kernel
+def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, q_out, a_alpha_dot, a_beta_dot):
+    """Generalized forces (Table 3 form) without the alpha_dot and beta_dot terms.
+
+    Writes Q into q_out (6+N) and the per-row sensitivities dQ/d(alpha_dot)
+    and dQ/d(beta_dot) into a_alpha_dot, a_beta_dot, so the caller can solve
+    the alpha_dot coupling exactly.
+    """
+    cs, cr = p.coef_static, p.coef_rate
+    sc = p.scalars
+    area = sc[P.S_AREA]
+    n_surf = u.shape[0] - 1
+    eta0 = S.ETA0
+    etad0 = S.ETA0 + n_modes
+    half_over_v = 0.5 / airspeed
+    for r in range(P.N_RIGID_ROWS + n_modes):
+        static = cs[r, P.COL_CONST] + cs[r, P.COL_ALPHA] * alpha + cs[r, P.COL_BETA] * beta
+        for k in range(n_surf):
+            static += cs[r, P.COL_SURFACE0 + k] * u[k]
+        col = P.COL_SURFACE0 + n_surf
+        for j in range(n_modes):
+            static += cs[r, col + j] * x[eta0 + j]
+        rate = cr[r, P.RCOL_P] * x[S.P_RATE] + cr[r, P.RCOL_Q] * x[S.Q_RATE] + cr[r, P.RCOL_R] * x[S.R_RATE]
+        for j in range(n_modes):
+            rate += cr[r, P.RCOL_ETA_DOT0 + j] * x[etad0 + j]
+        scale = qbar * area * p.ref_length[r]
+        rate_scale = scale * p.rate_length[r] * half_over_v
+        q_out[r] = scale * static + rate_scale * rate
+        a_alpha_dot[r] = rate_scale * cr[r, P.RCOL_ALPHA_DOT]
+        a_beta_dot[r] = rate_scale * cr[r, P.RCOL_BETA_DOT]
+
+
+@kernel
+def derivatives(x, u, p, xdot, q_work, a_work, b_work):
+    """xdot = f(x, u).  q_work, a_work, b_work: scratch arrays of length 6+N.
+
+    Returns (alpha_dot, beta_dot, thrust) for the output function.
+    """
+    n_modes = p.mode_omega.shape[0]
+    sc = p.scalars
+    mass = sc[P.S_MASS]
+    g = sc[P.S_GRAVITY]
+
+    # 1-2. Atmosphere and air data.
+    airspeed, alpha, beta, rho, _, qbar = air_data(x, p)
+    uu, vv, ww = x[S.VEL_U], x[S.VEL_V], x[S.VEL_W]
+    pr, qr, rr = x[S.P_RATE], x[S.Q_RATE], x[S.R_RATE]
+    phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+
+    # 3. Thrust (force along the thrust axis, applied at the thrust point).
+    thrust = thrust_magnitude(u[u.shape[0] - 1], rho, p)
+    tx = thrust * sc[P.S_THRUST_AXIS]
+    ty = thrust * sc[P.S_THRUST_AXIS + 1]
+    tz = thrust * sc[P.S_THRUST_AXIS + 2]
+    rx, ry, rz = sc[P.S_THRUST_POINT], sc[P.S_THRUST_POINT + 1], sc[P.S_THRUST_POINT + 2]
+
+    # 4. Generalized forces without the alpha_dot/beta_dot terms.
+    static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, q_work, a_work, b_work)
+
+    # 5. Translational equations (Table 1), first with alpha_dot = beta_dot = 0.
+    fx = q_work[P.ROW_X] + tx
+    fy = q_work[P.ROW_Y] + ty
+    fz = q_work[P.ROW_Z] + tz
+    du0 = fx / mass + rr * vv - qr * ww - g * sth
+    dv0 = fy / mass + pr * ww - rr * uu + g * sphi * cth
+    dw0 = fz / mass + qr * uu - pr * vv + g * cphi * cth
+
+    # alpha = atan2(w, u), beta = asin(v / V): both rates are linear in
+    # (du, dv, dw), which are affine in (alpha_dot, beta_dot) through the
+    # forces.  Solve the 2x2 system exactly instead of lagging a step.
+    v_uw2 = uu * uu + ww * ww
+    v2 = v_uw2 + vv * vv
+    v_uw = math.sqrt(v_uw2)
+    # alpha_dot = ka . (du, dw);  beta_dot = kb . (du, dv, dw)
+    ka_u, ka_w = -ww / v_uw2, uu / v_uw2
+    kb_u = -vv * uu / (v2 * v_uw)
+    kb_v = v_uw / v2
+    kb_w = -vv * ww / (v2 * v_uw)
+    ax, ay, az = a_work[P.ROW_X] / mass, a_work[P.ROW_Y] / mass, a_work[P.ROW_Z] / mass
+    bx, by, bz = b_work[P.ROW_X] / mass, b_work[P.ROW_Y] / mass, b_work[P.ROW_Z] / mass
+    # [1 - ka.a, -ka.b; -kb.a, 1 - kb.b] [ad; bd] = [ka.d0; kb.d0]
+    m11 = 1.0 - (ka_u * ax + ka_w * az)
+    m12 = -(ka_u * bx + ka_w * bz)
+    m21 = -(kb_u * ax + kb_v * ay + kb_w * az)
+    m22 = 1.0 - (kb_u * bx + kb_v * by + kb_w * bz)
+    r1 = ka_u * du0 + ka_w * dw0
+    r2 = kb_u * du0 + kb_v * dv0 + kb_w * dw0
+    det = m11 * m22 - m12 * m21
+    alpha_dot = (r1 * m22 - m12 * r2) / det
+    beta_dot = (m11 * r2 - m21 * r1) / det
+    for r in range(P.N_RIGID_ROWS + n_modes):
+        q_work[r] += a_work[r] * alpha_dot + b_work[r] * beta_dot
+
+    xdot[S.VEL_U] = du0 + ax * alpha_dot + bx * beta_dot
+    xdot[S.VEL_V] = dv0 + ay * alpha_dot + by * beta_dot
+    xdot[S.VEL_W] = dw0 + az * alpha_dot + bz * beta_dot
+
+    # 6. Rotational equations, Eq. (40): J omega_dot + omega x (J omega) = M.
+    J, Jinv = p.inertia, p.inertia_inv
+    hx = J[0, 0] * pr + J[0, 1] * qr + J[0, 2] * rr
+    hy = J[1, 0] * pr + J[1, 1] * qr + J[1, 2] * rr
+    hz = J[2, 0] * pr + J[2, 1] * qr + J[2, 2] * rr
+    mx = q_work[P.ROW_L] + (ry * tz - rz * ty) - (qr * hz - rr * hy)
+    my = q_work[P.ROW_M] + (rz * tx - rx * tz) - (rr * hx - pr * hz)
+    mz = q_work[P.ROW_N] + (rx * ty - ry * tx) - (pr * hy - qr * hx)
+    xdot[S.P_RATE] = Jinv[0, 0] * mx + Jinv[0, 1] * my + Jinv[0, 2] * mz
+    xdot[S.Q_RATE] = Jinv[1, 0] * mx + Jinv[1, 1] * my + Jinv[1, 2] * mz
+    xdot[S.R_RATE] = Jinv[2, 0] * mx + Jinv[2, 1] * my + Jinv[2, 2] * mz
+
+    # 7. Euler-angle kinematics, Eq. (29) solved for the angle rates.
+    tth = sth / cth
+    xdot[S.PHI] = pr + (qr * sphi + rr * cphi) * tth
+    xdot[S.THETA] = qr * cphi - rr * sphi
+    xdot[S.PSI] = (qr * sphi + rr * cphi) / cth
+
+    # Flat-Earth navigation: NED velocity = C_nb * body velocity.
+    xdot[S.POS_N] = (
+        cth * cpsi * uu + (sphi * sth * cpsi - cphi * spsi) * vv + (cphi * sth * cpsi + sphi * spsi) * ww
+    )
+    xdot[S.POS_E] = (
+        cth * spsi * uu + (sphi * sth * spsi + cphi * cpsi) * vv + (cphi * sth * spsi - sphi * cpsi) * ww
+    )
+    xdot[S.POS_D] = -sth * uu + sphi * cth * vv + cphi * cth * ww
+
+    # 8. Modal equations: eta_dd + 2 zeta omega eta_d + omega^2 eta = Q_eta / M_i.
+    for i in range(n_modes):
+        eta = x[S.ETA0 + i]
+        eta_dot = x[S.ETA0 + n_modes + i]
+        om = p.mode_omega[i]
+        xdot[S.ETA0 + i] = eta_dot
+        xdot[S.ETA0 + n_modes + i] = (
+            q_work[P.N_RIGID_ROWS + i] / p.mode_mass[i] - 2.0 * p.mode_zeta[i] * om * eta_dot - om * om * eta
+        )
+    return alpha_dot, beta_dot, thrust
+
+
+@kernel
+def outputs(x, u, p, y, xdot, q_work, a_work, b_work):
+    """Air data and sensors, in the order of server.core.state.OUTPUTS."""
+    n_modes = p.mode_omega.shape[0]
+    alpha_dot, _, thrust = derivatives(x, u, p, xdot, q_work, a_work, b_work)
+    airspeed, alpha, beta, _, sound, qbar = air_data(x, p)
+    q_cockpit = x[S.Q_RATE]
+    for i in range(n_modes):
+        q_cockpit += p.pitch_rate_slopes[i] * x[S.ETA0 + n_modes + i]
+    y[S.OUT_AIRSPEED] = airspeed
+    y[S.OUT_ALPHA] = alpha
+    y[S.OUT_BETA] = beta
+    y[S.OUT_MACH] = airspeed / sound
+    y[S.OUT_ALT] = -x[S.POS_D]
+    y[S.OUT_QBAR] = qbar
+    y[S.OUT_ALPHA_DOT] = alpha_dot
+    y[S.OUT_Q_COCKPIT] = q_cockpit
+    # Load factor at the CG along -z body: aerodynamic + thrust specific force / g.
+    y[S.OUT_NZ] = -(q_work[P.ROW_Z] + thrust * p.scalars[P.S_THRUST_AXIS + 2]) / (
+        p.scalars[P.S_MASS] * p.scalars[P.S_GRAVITY]
+    )
+    y[S.OUT_THRUST] = thrust
+
+
+def scratch(n_modes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scratch arrays for `derivatives` (allocated once by the caller)."""
+    n = P.N_RIGID_ROWS + n_modes
+    return np.zeros(n), np.zeros(n), np.zeros(n)

@@ -1,0 +1,87 @@
+"""Fixed-step classical RK4, compiled with numba; no allocation per step.
+
+Controls are held constant over a step (zero-order hold), the actuator model
+(clamp + rate limit) runs at the step boundary.  `Workspace` holds every
+scratch array, allocated once by the caller.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from server.core.eom import derivatives
+from server.core.jit import kernel
+
+
+class Workspace(NamedTuple):
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    x_tmp: np.ndarray
+    x_prev: np.ndarray  # last finite state, for recovery on divergence
+    q_work: np.ndarray
+    a_work: np.ndarray
+    b_work: np.ndarray
+
+
+def workspace(n_states: int, n_rows: int) -> Workspace:
+    return Workspace(*(np.zeros(n_states) for _ in range(6)), *(np.zeros(n_rows) for _ in range(3)))
+
+
+@kernel
+def rk4_step(x, u, dt, p, ws):
+    """Advance x in place by one RK4 step of dt seconds with controls u held."""
+    n = x.shape[0]
+    k1, k2, k3, k4, xt = ws.k1, ws.k2, ws.k3, ws.k4, ws.x_tmp
+    derivatives(x, u, p, k1, ws.q_work, ws.a_work, ws.b_work)
+    for i in range(n):
+        xt[i] = x[i] + 0.5 * dt * k1[i]
+    derivatives(xt, u, p, k2, ws.q_work, ws.a_work, ws.b_work)
+    for i in range(n):
+        xt[i] = x[i] + 0.5 * dt * k2[i]
+    derivatives(xt, u, p, k3, ws.q_work, ws.a_work, ws.b_work)
+    for i in range(n):
+        xt[i] = x[i] + dt * k3[i]
+    derivatives(xt, u, p, k4, ws.q_work, ws.a_work, ws.b_work)
+    sixth = dt / 6.0
+    for i in range(n):
+        x[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@kernel
+def actuate(u_applied, u_command, u_min, u_max, rate_max, dt):
+    """Move applied controls toward the command: clamp to limits, rate-limit."""
+    for i in range(u_applied.shape[0]):
+        target = min(max(u_command[i], u_min[i]), u_max[i])
+        step = rate_max[i] * dt
+        delta = min(max(target - u_applied[i], -step), step)
+        u_applied[i] += delta
+
+
+@kernel
+def all_finite(x):
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return False
+    return True
+
+
+@kernel
+def rk4_steps(x, u_applied, u_command, u_min, u_max, rate_max, dt, n, p, ws):
+    """Run up to n steps (actuators, then RK4) in place; return steps done.
+
+    Stops early when the state becomes non-finite: x is then restored to the
+    last finite state and the count returned is less than n.
+    """
+    n_states = x.shape[0]
+    for step in range(n):
+        for i in range(n_states):
+            ws.x_prev[i] = x[i]
+        actuate(u_applied, u_command, u_min, u_max, rate_max, dt)
+        rk4_step(x, u_applied, dt, p, ws)
+        if not all_finite(x):
+            for i in range(n_states):
+                x[i] = ws.x_prev[i]
+            return step
+    return n
