@@ -1,0 +1,19 @@
+"""Vehicle files: loading, validation, and packing for the numeric core."""
+
+from server.vehicle.loader import DEFAULT_VEHICLE_PATH, VEHICLES_DIR, VehicleError, available_variants, load_vehicle
+from server.vehicle.model import Control, Envelope, Geometry, Vehicle
+from server.vehicle.pack import control_limits, core_params
+
+__all__ = [
+    "DEFAULT_VEHICLE_PATH",
+    "VEHICLES_DIR",
+    "Control",
+    "Envelope",
+    "Geometry",
+    "Vehicle",
+    "VehicleError",
+    "available_variants",
+    "control_limits",
+    "core_params",
+    "load_vehicle",
+]

@@ -1,0 +1,502 @@
+"""Read a vehicle YAML file into a validated, SI, frozen `Vehicle`.
+
+The only place units are converted.  Every problem is reported as one
+`VehicleError` naming the file, the key and the problem.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from server.core.atmosphere import G0
+from server.core.params import ROW_NAMES_RIGID
+from server.vehicle import units
+from server.vehicle.model import (
+    RATE_TERMS_RIGID,
+    STATIC_TERMS_RIGID,
+    Control,
+    Envelope,
+    Geometry,
+    Vehicle,
+    frozen_array,
+)
+
+FORMAT = "flexflight-vehicle/1"
+VEHICLES_DIR = Path(__file__).resolve().parents[2] / "vehicles"
+DEFAULT_VEHICLE_PATH = VEHICLES_DIR / "waszak_schmidt_b1.yaml"
+
+RATE_TERMS = set(RATE_TERMS_RIGID)
+
+
+class VehicleError(ValueError):
+    """A vehicle file is unusable: names the file, the key and the problem."""
+
+    def __init__(self, file: Path | str, key: str, problem: str):
+        self.file, self.key, self.problem = str(file), key, problem
+        super().__init__(f"{file}: {key or '(top level)'}: {problem}")
+
+
+class Section:
+    """A mapping of the file being read, which knows its own key path."""
+
+    def __init__(self, file: Path, data: Any, key: str = ""):
+        self.file, self.key = file, key
+        if not isinstance(data, dict):
+            self.fail("", f"expected a mapping, got {type(data).__name__}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def path(self, name: str) -> str:
+        return f"{self.key}.{name}" if self.key and name else (self.key or name)
+
+    def fail(self, name: str, problem: str):
+        raise VehicleError(self.file, self.path(name), problem)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default: Any = ...) -> Any:
+        if name not in self.data:
+            if default is ...:
+                self.fail(name, "missing key")
+            return default
+        self.used.add(name)
+        return self.data[name]
+
+    def section(self, name: str, default: Any = ...) -> Section | None:
+        value = self.raw(name, default)
+        if value is None:
+            return None
+        return Section(self.file, value, self.path(name))
+
+    def text(self, name: str, default: Any = ...) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            self.fail(name, f"expected text, got {value!r}")
+        return value
+
+    def number(self, name: str, default: Any = ..., positive: bool = False) -> float:
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(name, f"expected a plain number, got {value!r}")
+        value = float(value)
+        self._check_finite(name, np.array([value]))
+        if positive and value <= 0.0:
+            self.fail(name, f"must be positive, got {value}")
+        return value
+
+    def quantity(self, name: str, dimension: str, shape: tuple | None = None, default: Any = ...,
+                 positive: bool = False) -> Any:
+        """A value with its unit, converted to SI: a float, or an array of `shape`."""
+        value = self.raw(name, default)
+        if value is default and default is not ...:
+            return default
+        if dimension == "dimensionless" and not isinstance(value, (str, dict)):
+            magnitude, unit = value, "1"
+        elif isinstance(value, str):
+            try:
+                magnitude, unit = units.split_quantity(value)
+            except ValueError as exc:
+                self.fail(name, str(exc))
+        elif isinstance(value, dict):
+            if set(value) != {"value", "unit"}:
+                self.fail(name, f"expected {{value: ..., unit: ...}}, got keys {sorted(value)}")
+            magnitude, unit = value["value"], str(value["unit"])
+        else:
+            self.fail(name, f"missing unit: write it as 'VALUE UNIT' or {{value: ..., unit: ...}}, got {value!r}")
+        try:
+            scale = units.factor(unit, dimension)
+        except units.UnitError as exc:
+            self.fail(name, str(exc))
+        try:
+            array = np.array(magnitude, dtype=float)
+        except (TypeError, ValueError):
+            self.fail(name, f"expected numbers, got {magnitude!r}")
+        expected_shape = () if shape is None else shape
+        if array.shape != expected_shape:
+            self.fail(name, f"wrong shape: expected {_shape_text(expected_shape)}, got {_shape_text(array.shape)}")
+        self._check_finite(name, array)
+        array = array * scale
+        if positive and np.any(array <= 0.0):
+            self.fail(name, f"must be positive, got {magnitude}")
+        return float(array) if shape is None else array
+
+    def _check_finite(self, name: str, array: np.ndarray):
+        if not np.all(np.isfinite(array)):
+            self.fail(name, "values must be finite numbers")
+
+    def finish(self):
+        """Reject keys nobody read: a typo must not be silently ignored."""
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            self.fail(unknown[0], f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})")
+
+
+def _shape_text(shape: tuple) -> str:
+    return "a scalar" if shape == () else "(" + ", ".join(str(s) for s in shape) + ")"
+
+
+def available_variants(path: Path | str) -> tuple[str, ...]:
+    data = _read_yaml(Path(path))
+    return tuple((data.get("variants") or {}).keys())
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise VehicleError(path, "", f"cannot read file: {exc.strerror or exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise VehicleError(path, "", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise VehicleError(path, "", "expected a mapping at the top level")
+    return data
+
+
+def _merge(base: dict, override: dict) -> dict:
+    merged = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = None,
+                 frequency_scale: float | None = None) -> Vehicle:
+    """Load and validate a vehicle file.
+
+    variant: one of the file's `variants` (default: its `default_variant`).
+    frequency_scale: multiply every in vacuo modal frequency (a stiffness knob).
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    top = Section(path, data)
+    if top.text("format") != FORMAT:
+        top.fail("format", f"unsupported format {data['format']!r}, expected {FORMAT!r}")
+
+    variants = top.section("variants", None)
+    variant_names = tuple(variants.data) if variants else ()
+    default_variant = top.text("default_variant", None)
+    if default_variant is not None and default_variant not in variant_names:
+        top.fail("default_variant", f"{default_variant!r} is not one of the variants {list(variant_names)}")
+    chosen = variant if variant is not None else default_variant
+    rigid = False
+    description = top.text("description", "")
+    if chosen is not None:
+        if chosen not in variant_names:
+            raise VehicleError(path, "variants", f"no variant {chosen!r}; the file has {list(variant_names) or 'none'}")
+        var = Section(path, variants.data[chosen] or {}, f"variants.{chosen}")
+        description = var.text("description", description)
+        rigid = bool(var.raw("rigid", False))
+        overrides = var.raw("modes", None)
+        var.finish()
+        if overrides is not None:
+            if not isinstance(overrides, dict):
+                var.fail("modes", "expected a mapping of mode keys to override")
+            data = _merge(data, {"modes": overrides})
+            top = Section(path, data)
+            for used in ("format", "variants", "default_variant", "description"):
+                top.raw(used, None)
+    if variants is not None:
+        for name, body in variants.data.items():
+            if body is not None and not isinstance(body, dict):
+                variants.fail(name, "expected a mapping")
+
+    name = top.text("name")
+    if not re.fullmatch(r"[A-Za-z0-9_\-]+", name):
+        top.fail("name", f"{name!r}: use letters, digits, '_' and '-' only (it becomes a zenoh key)")
+    top.text("source", "")
+
+    mass_kg, inertia = _mass_properties(top.section("mass_properties"))
+    ref = top.section("reference")
+    area = ref.quantity("area", "area", positive=True)
+    chord = ref.quantity("chord", "length", positive=True)
+    span = ref.quantity("span", "length", positive=True)
+    ref.finish()
+
+    mode_names, omega, zeta, gen_mass = _modes(top.section("modes", None))
+    if frequency_scale is not None:
+        if not frequency_scale > 0:
+            raise VehicleError(path, "frequency_scale", f"must be positive, got {frequency_scale}")
+        omega = omega * frequency_scale
+    n_file_modes = len(mode_names)
+
+    controls = _controls(top.section("controls"))
+    surfaces = [c for c in controls if c.kind == "surface"]
+    max_thrust, density_exp, axis, point = _propulsion(top.section("propulsion"))
+
+    coef_static, coef_rate = _generalized_forces(top.section("generalized_forces"), n_file_modes, surfaces)
+    slopes = _sensors(top.section("sensors", None), n_file_modes)
+
+    fc = top.section("flight_condition")
+    altitude = fc.quantity("altitude", "length")
+    mach = fc.number("mach", positive=True)
+    fc.finish()
+    envelope = _envelope(top.section("envelope", None))
+    geometry = _geometry(top.section("geometry", None), n_file_modes)
+    inferred_raw = top.raw("inferred", {}) or {}
+    if not isinstance(inferred_raw, dict):
+        top.fail("inferred", "expected a mapping of key -> explanation")
+    inferred = {str(k): str(v) for k, v in inferred_raw.items()}
+    top.finish()
+
+    if rigid:
+        # Configuration C1: "all the eta's are assumed to be zero" -- drop the modes.
+        keep_s = 3 + len(surfaces)
+        coef_static = coef_static[:6, :keep_s]
+        coef_rate = coef_rate[:6, :5]
+        mode_names, omega, zeta, gen_mass, slopes = (), omega[:0], zeta[:0], gen_mass[:0], slopes[:0]
+        if geometry is not None and geometry.mode_shapes_m is not None:
+            geometry = Geometry(geometry.points_m, geometry.lines, None)
+
+    return Vehicle(
+        name=name,
+        description=description,
+        source_path=path,
+        variant=chosen,
+        mass_kg=mass_kg,
+        inertia_kgm2=frozen_array(inertia),
+        area_m2=area,
+        chord_m=chord,
+        span_m=span,
+        mode_names=tuple(mode_names),
+        mode_omega_radps=frozen_array(omega),
+        mode_zeta=frozen_array(zeta),
+        mode_mass_kgm2=frozen_array(gen_mass),
+        controls=tuple(controls),
+        max_thrust_n=max_thrust,
+        thrust_density_exponent=density_exp,
+        thrust_axis=frozen_array(axis),
+        thrust_point_m=frozen_array(point),
+        coef_static=frozen_array(coef_static),
+        coef_rate=frozen_array(coef_rate),
+        pitch_rate_slopes_rad=frozen_array(slopes),
+        altitude_m=altitude,
+        mach=mach,
+        envelope=envelope,
+        geometry=geometry,
+        inferred=inferred,
+        variants=variant_names,
+    )
+
+
+def _mass_properties(sec: Section) -> tuple[float, np.ndarray]:
+    if sec.has("mass") == sec.has("weight"):
+        sec.fail("mass", "give exactly one of 'mass' (kg, slug, lbm) or 'weight' (N, lbf)")
+    if sec.has("mass"):
+        mass = sec.quantity("mass", "mass", positive=True)
+    else:
+        mass = sec.quantity("weight", "force", positive=True) / G0
+    ine = sec.section("inertia")
+    ixx, iyy, izz = (ine.quantity(k, "inertia", positive=True) for k in ("Ixx", "Iyy", "Izz"))
+    ixy, ixz, iyz = (ine.quantity(k, "inertia", default=0.0) for k in ("Ixy", "Ixz", "Iyz"))
+    ine.finish()
+    sec.finish()
+    # Products of inertia enter the tensor with a minus sign (Eq. 40).
+    tensor = np.array([[ixx, -ixy, -ixz], [-ixy, iyy, -iyz], [-ixz, -iyz, izz]])
+    eigenvalues = np.linalg.eigvalsh(tensor)
+    if np.any(eigenvalues <= 0.0):
+        ine.fail("", f"inertia tensor is not positive definite (principal moments {eigenvalues} kg m^2)")
+    a, b, c = np.sort(eigenvalues)
+    if c > a + b + 1e-9 * c:
+        ine.fail("", f"principal moments {eigenvalues} kg m^2 violate the triangle inequality: no real body has them")
+    return mass, tensor
+
+
+def _modes(sec: Section | None):
+    if sec is None:
+        return (), np.zeros(0), np.zeros(0), np.zeros(0)
+    freq = sec.raw("frequency")
+    n = len(freq["value"]) if isinstance(freq, dict) and isinstance(freq.get("value"), list) else None
+    if n is None:
+        sec.fail("frequency", "expected {value: [w1, w2, ...], unit: rad/s}")
+    omega = sec.quantity("frequency", "angular_rate", (n,), positive=True)
+    for key in ("damping", "generalized_mass"):
+        value = sec.raw(key)
+        listed = value.get("value") if isinstance(value, dict) else value
+        if isinstance(listed, list) and len(listed) != n:
+            sec.fail(key, f"mode count mismatch: {len(listed)} values for {n} modes (frequency lists {n})")
+    zeta = sec.quantity("damping", "dimensionless", (n,))
+    if np.any(zeta < 0.0):
+        sec.fail("damping", "modal damping ratios must be >= 0")
+    gen_mass = sec.quantity("generalized_mass", "inertia", (n,), positive=True)
+    names = sec.raw("names", [f"mode_{i + 1}" for i in range(n)])
+    if not isinstance(names, list) or len(names) != n or not all(isinstance(s, str) for s in names):
+        sec.fail("names", f"mode count mismatch: expected a list of {n} names (one per frequency)")
+    sec.finish()
+    return tuple(names), omega, zeta, gen_mass
+
+
+def _controls(sec: Section) -> list[Control]:
+    surfaces, throttles = [], []
+    for name in list(sec.data):
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", str(name)):
+            sec.fail(str(name), "control names are lower-case identifiers")
+        c = sec.section(name)
+        kind = c.text("kind")
+        if kind == "surface":
+            lo, hi = c.quantity("min", "angle"), c.quantity("max", "angle")
+            rate = c.quantity("rate_limit", "angular_rate", positive=True)
+            surfaces.append(Control(name, kind, lo, hi, rate))
+        elif kind == "throttle":
+            lo, hi = c.number("min"), c.number("max")
+            rate = c.quantity("rate_limit", "per_time", positive=True)
+            if not 0.0 <= lo < hi <= 1.0:
+                c.fail("min", f"throttle limits must satisfy 0 <= min < max <= 1, got {lo}, {hi}")
+            throttles.append(Control(name, kind, lo, hi, rate))
+        else:
+            c.fail("kind", f"expected 'surface' or 'throttle', got {kind!r}")
+        if not lo < hi:
+            c.fail("min", f"min ({lo}) must be below max ({hi})")
+        c.finish()
+    if len(throttles) != 1:
+        sec.fail("", f"exactly one control of kind 'throttle' is needed, found {len(throttles)}")
+    if throttles[0].name != "throttle":
+        sec.fail(throttles[0].name, "the throttle control must be named 'throttle'")
+    return surfaces + throttles
+
+
+def _propulsion(sec: Section):
+    max_thrust = sec.quantity("max_thrust", "force")
+    if max_thrust < 0:
+        sec.fail("max_thrust", "must be >= 0")
+    density_exp = sec.number("density_exponent", 0.0)
+    axis = np.array(sec.quantity("axis", "dimensionless", (3,)))
+    norm = np.linalg.norm(axis)
+    if norm == 0:
+        sec.fail("axis", "thrust axis must be a non-zero vector")
+    point = sec.quantity("point", "length", (3,), default=np.zeros(3))
+    sec.finish()
+    return max_thrust, density_exp, axis / norm, np.asarray(point, dtype=float)
+
+
+def _term_dimension(term: str, surface_names: set[str]) -> str:
+    if term == "const" or re.fullmatch(r"eta(_dot)?_\d+", term):
+        return "dimensionless"
+    if term in ("alpha", "beta") or term in surface_names or term in RATE_TERMS:
+        return "per_angle"
+    return ""
+
+
+def _generalized_forces(sec: Section, n_modes: int, surfaces: list[Control]):
+    surface_names = {c.name for c in surfaces}
+    static_terms = list(STATIC_TERMS_RIGID) + [c.name for c in surfaces] + [f"eta_{i + 1}" for i in range(n_modes)]
+    rate_terms = list(RATE_TERMS_RIGID) + [f"eta_dot_{i + 1}" for i in range(n_modes)]
+    row_names = list(ROW_NAMES_RIGID) + [f"eta_{i + 1}" for i in range(n_modes)]
+    cols = sec.section("columns")
+    col_terms, col_scale, col_is_rate, col_index = [], [], [], []
+    for term in list(cols.data):
+        dim = _term_dimension(term, surface_names)
+        if term not in static_terms and term not in rate_terms:
+            known = ", ".join(static_terms + rate_terms)
+            if re.fullmatch(r"eta(_dot)?_\d+", term):
+                cols.fail(term, f"mode count mismatch: the file has {n_modes} modes (known terms: {known})")
+            cols.fail(term, f"unknown term (known: {known})")
+        unit = cols.raw(term)
+        try:
+            scale = units.factor(str(unit), dim)
+        except units.UnitError as exc:
+            cols.fail(term, str(exc))
+        col_terms.append(term)
+        col_scale.append(scale)
+        is_rate = term in rate_terms
+        col_is_rate.append(is_rate)
+        col_index.append(rate_terms.index(term) if is_rate else static_terms.index(term))
+    cols.finish()
+
+    coef_static = np.zeros((len(row_names), len(static_terms)))
+    coef_rate = np.zeros((len(row_names), len(rate_terms)))
+    rows = sec.section("rows")
+    for row in list(rows.data):
+        if row not in row_names:
+            if re.fullmatch(r"eta_\d+", str(row)):
+                rows.fail(str(row), f"mode count mismatch: the file has {n_modes} modes")
+            rows.fail(str(row), f"unknown generalized force (known: {', '.join(row_names)})")
+        values = rows.raw(row)
+        try:
+            arr = np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            rows.fail(row, f"expected a list of {len(col_terms)} numbers, got {values!r}")
+        if arr.shape != (len(col_terms),):
+            rows.fail(row, f"wrong shape: expected ({len(col_terms)},) to match the columns, got {_shape_text(arr.shape)}")
+        if not np.all(np.isfinite(arr)):
+            rows.fail(row, "values must be finite numbers")
+        r = row_names.index(row)
+        for value, scale, is_rate, index in zip(arr, col_scale, col_is_rate, col_index):
+            (coef_rate if is_rate else coef_static)[r, index] = value * scale
+    rows.finish()
+    sec.text("source", "")
+    sec.finish()
+    return coef_static, coef_rate
+
+
+def _sensors(sec: Section | None, n_modes: int) -> np.ndarray:
+    if sec is None:
+        return np.zeros(n_modes)
+    cockpit = sec.section("cockpit")
+    slopes = cockpit.quantity("pitch_rate_mode_slopes", "angle", (n_modes,), default=np.zeros(n_modes))
+    cockpit.quantity("position", "length", (3,), default=None)
+    cockpit.finish()
+    sec.finish()
+    return np.asarray(slopes, dtype=float)
+
+
+def _envelope(sec: Section | None) -> Envelope:
+    def bounds(name, dim, default):
+        if sec is None or not sec.has(name):
+            return default
+        b = sec.section(name)
+        lo, hi = b.quantity("min", dim), b.quantity("max", dim)
+        if not lo < hi:
+            b.fail("min", f"min ({lo}) must be below max ({hi})")
+        b.finish()
+        return (lo, hi)
+
+    deg = units.DEG
+    env = Envelope(
+        airspeed_mps=bounds("airspeed", "speed", (1.0, 1000.0)),
+        altitude_m=bounds("altitude", "length", (-500.0, 30000.0)),
+        alpha_rad=bounds("alpha", "angle", (-90 * deg, 90 * deg)),
+        beta_rad=bounds("beta", "angle", (-90 * deg, 90 * deg)),
+        body_rate_max_radps=(sec.quantity("body_rate_max", "angular_rate", positive=True, default=10.0)
+                             if sec else 10.0),
+        eta_abs_max=(sec.number("eta_abs_max", 1e6, positive=True) if sec else 1e6),
+    )
+    if sec is not None:
+        sec.finish()
+    return env
+
+
+def _geometry(sec: Section | None, n_modes: int) -> Geometry | None:
+    if sec is None:
+        return None
+    raw_points = sec.raw("points")
+    n = len(raw_points["value"]) if isinstance(raw_points, dict) and isinstance(raw_points.get("value"), list) else 0
+    if n == 0:
+        sec.fail("points", "expected {unit: m, value: [[x, y, z], ...]}")
+    points = sec.quantity("points", "length", (n, 3))
+    lines = sec.raw("lines", [])
+    try:
+        lines_arr = np.array(lines, dtype=int).reshape(-1, 2)
+    except (TypeError, ValueError):
+        sec.fail("lines", "expected a list of [i, j] point-index pairs")
+    if lines_arr.size and (lines_arr.min() < 0 or lines_arr.max() >= n):
+        sec.fail("lines", f"point index out of range 0..{n - 1}")
+    shapes = None
+    if sec.has("mode_shapes"):
+        shapes = sec.quantity("mode_shapes", "length", (n_modes, n, 3))
+    sec.finish()
+    return Geometry(frozen_array(points), tuple(map(tuple, lines_arr.tolist())),
+                    None if shapes is None else frozen_array(shapes))

@@ -1,0 +1,49 @@
+"""Vehicle (SI, validated) -> CoreParams (flat float64 arrays for the kernels)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from server.core import params as P
+from server.vehicle.model import Vehicle
+
+
+def core_params(vehicle: Vehicle, gravity: float = 9.80665) -> P.CoreParams:
+    scalars = np.zeros(P.N_SCALARS)
+    scalars[P.S_MASS] = vehicle.mass_kg
+    scalars[P.S_GRAVITY] = gravity
+    scalars[P.S_AREA] = vehicle.area_m2
+    scalars[P.S_CHORD] = vehicle.chord_m
+    scalars[P.S_SPAN] = vehicle.span_m
+    scalars[P.S_MAX_THRUST] = vehicle.max_thrust_n
+    scalars[P.S_THRUST_DENSITY_EXP] = vehicle.thrust_density_exponent
+    scalars[P.S_THRUST_AXIS : P.S_THRUST_AXIS + 3] = vehicle.thrust_axis
+    scalars[P.S_THRUST_POINT : P.S_THRUST_POINT + 3] = vehicle.thrust_point_m
+    ref, rate = P.row_lengths(vehicle.n_modes, vehicle.chord_m, vehicle.span_m)
+    inertia = np.ascontiguousarray(vehicle.inertia_kgm2, dtype=float)
+
+    def c(a):
+        return np.ascontiguousarray(a, dtype=float).copy()
+
+    return P.CoreParams(
+        scalars=scalars,
+        inertia=c(inertia),
+        inertia_inv=c(np.linalg.inv(inertia)),
+        mode_omega=c(vehicle.mode_omega_radps),
+        mode_zeta=c(vehicle.mode_zeta),
+        mode_mass=c(vehicle.mode_mass_kgm2),
+        coef_static=c(vehicle.coef_static),
+        coef_rate=c(vehicle.coef_rate),
+        ref_length=c(ref),
+        rate_length=c(rate),
+        pitch_rate_slopes=c(vehicle.pitch_rate_slopes_rad),
+    )
+
+
+def control_limits(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(min, max, rate limit) arrays in control-vector order."""
+    return (
+        np.array([c.min for c in vehicle.controls]),
+        np.array([c.max for c in vehicle.controls]),
+        np.array([c.rate_limit for c in vehicle.controls]),
+    )
