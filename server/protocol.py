@@ -1,0 +1,505 @@
+"""The flexflight wire protocol, version 1, defined once for server and clients.
+
+Everything a client and the server must agree on lives here: key expressions,
+message field names and units, status values, control names, and the
+validation of a command payload.  docs/protocol.md describes the same thing
+for people; tests check the two agree with the server's `info`.
+
+Messages are JSON objects (UTF-8, zenoh encoding application/json), SI units,
+angles in radians.  No message ever carries NaN or infinity: `encode` refuses.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+PROTOCOL_VERSION = 1
+DEFAULT_PREFIX = "flexflight"
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+# ---------------------------------------------------------------- statuses
+STATUS_RUNNING = "running"
+STATUS_PAUSED = "paused"
+STATUS_FALLBACK = "fallback"  # lost pilot: holding trim controls (issue 6)
+STATUS_DIVERGED = "diverged"  # state left the envelope or went non-finite: frozen
+STATUSES = (STATUS_RUNNING, STATUS_PAUSED, STATUS_FALLBACK, STATUS_DIVERGED)
+
+# ---------------------------------------------------------------- clocks
+CLOCK_REALTIME = "realtime"
+CLOCK_FAST = "fast"
+CLOCKS = (CLOCK_REALTIME, CLOCK_FAST)
+
+# ---------------------------------------------------------------- keys
+CONTROL_PAUSE = "pause"
+CONTROL_RESUME = "resume"
+CONTROL_RESET = "reset"
+CONTROL_TRIM = "trim"
+CONTROL_STEP = "step"
+CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+
+# One key chunk: no '/', no wildcards or zenoh-reserved characters.
+_CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+def check_key_chunks(text: str, what: str) -> str:
+    """Return text if every '/'-separated chunk is a plain key chunk, else raise."""
+    if not text or not all(_CHUNK.match(c) for c in text.split("/")):
+        raise ValueError(f"{what} {text!r} must be '/'-separated chunks of letters, digits, '_', '.', '-'")
+    return text
+
+
+def key_safe_name(name: str) -> str:
+    """A vehicle name made usable as one key chunk (spaces etc. become '_')."""
+    safe = re.sub(r"[^A-Za-z0-9_.\-]", "_", name.strip())
+    return safe or "vehicle"
+
+
+@dataclass(frozen=True)
+class Keys:
+    """Every key expression of one server: P = {prefix}/{name}."""
+
+    prefix: str = DEFAULT_PREFIX
+    name: str = "waszak_schmidt_b1"
+
+    def __post_init__(self) -> None:
+        check_key_chunks(self.prefix, "prefix")
+        check_key_chunks(self.name, "name")
+        if "/" in self.name:
+            raise ValueError(f"name {self.name!r} must be a single key chunk (no '/')")
+
+    @property
+    def base(self) -> str:
+        return f"{self.prefix}/{self.name}"
+
+    @property
+    def state(self) -> str:
+        return f"{self.base}/state"
+
+    @property
+    def cmd(self) -> str:
+        return f"{self.base}/cmd"
+
+    @property
+    def diag(self) -> str:
+        return f"{self.base}/diag"
+
+    @property
+    def event(self) -> str:
+        return f"{self.base}/event"
+
+    @property
+    def info(self) -> str:
+        return f"{self.base}/info"
+
+    @property
+    def alive(self) -> str:
+        return f"{self.base}/alive"
+
+    def ctl(self, control: str) -> str:
+        if control not in CONTROLS:
+            raise ValueError(f"unknown control {control!r}; known: {', '.join(CONTROLS)}")
+        return f"{self.base}/ctl/{control}"
+
+    def pilot(self, pilot_id: str) -> str:
+        """Liveliness key of one pilot station (lost-pilot fallback, issue 6)."""
+        return f"{self.base}/pilot/{check_key_chunks(pilot_id, 'pilot id')}"
+
+    @property
+    def pilot_any(self) -> str:
+        return f"{self.base}/pilot/*"
+
+    def as_dict(self) -> dict[str, str]:
+        keys = {k: getattr(self, k) for k in ("state", "cmd", "diag", "event", "info", "alive")}
+        keys.update({f"ctl/{c}": self.ctl(c) for c in CONTROLS})
+        keys["pilot"] = f"{self.base}/pilot/<id>"
+        return keys
+
+
+def alive_selector(prefix: str = DEFAULT_PREFIX) -> str:
+    """Liveliness selector matching every server under prefix (for discovery)."""
+    return f"{check_key_chunks(prefix, 'prefix')}/*/alive"
+
+
+def name_from_alive_key(key: str, prefix: str) -> str:
+    """The server name in a liveliness key '{prefix}/{name}/alive'."""
+    return key[len(prefix) + 1 : -len("/alive")]
+
+
+# ---------------------------------------------------------------- state message
+# Fields the protocol adds around the simulation snapshot: (name, unit, meaning).
+STATE_ENVELOPE_FIELDS = (
+    ("v", "1", "protocol version"),
+    ("seq", "1", "state message counter, +1 per published state, from 0"),
+    ("t", "s", "simulation time"),
+    ("status", "", f"one of {', '.join(STATUSES)}"),
+    ("cmd_id", "1", "id of the last applied command, or null"),
+)
+
+# Physics fields every state message carries (the snapshot may add more).
+REQUIRED_STATE_FIELDS = (
+    "pos_ned_m",
+    "vel_body_mps",
+    "omega_body_radps",
+    "euler_rad",
+    "alpha_rad",
+    "beta_rad",
+    "airspeed_mps",
+    "mach",
+    "altitude_m",
+    "eta",
+    "eta_dot",
+    "sensors",
+    "controls",
+)
+REQUIRED_SENSORS = ("q_cockpit_radps",)
+
+
+def state_message(seq: int, status: str, cmd_id: int | None, snapshot: dict[str, Any]) -> dict[str, Any]:
+    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`)."""
+    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id}
+    msg.update(snapshot)
+    return msg
+
+
+def event_message(kind: str, message: str, t_s: float, status: str, wall_time_s: float, **extra: Any) -> dict[str, Any]:
+    """One `P/event` message: what happened, for people and logs."""
+    msg = {"v": PROTOCOL_VERSION, "kind": kind, "message": message, "t": t_s, "status": status, "wall_time": wall_time_s}
+    msg.update(extra)
+    return msg
+
+
+# Event kinds, so clients can filter without parsing messages.
+EVENT_STARTED = "started"
+EVENT_STOPPED = "stopped"
+EVENT_PAUSED = "paused"
+EVENT_RESUMED = "resumed"
+EVENT_RESET = "reset"
+EVENT_TRIMMED = "trimmed"
+EVENT_DIVERGED = "diverged"
+EVENT_OVERRUN = "overrun"
+EVENT_CMD_REJECTED = "cmd_rejected"
+EVENT_ERROR = "error"
+
+
+def reply_ok(**fields: Any) -> dict[str, Any]:
+    return {"ok": True, **fields}
+
+
+def reply_error(error: str) -> dict[str, Any]:
+    return {"ok": False, "error": error}
+
+
+# ---------------------------------------------------------------- diag message
+# `P/diag`, 1 Hz: (name, unit, meaning).  Rates and times are over the window
+# since the previous diag message unless "total".
+DIAG_FIELDS = (
+    ("v", "1", "protocol version"),
+    ("t", "s", "simulation time"),
+    ("uptime_s", "s", "wall time since the server started"),
+    ("status", "", "server status"),
+    ("window_s", "s", "wall length of the window"),
+    ("rate_hz", "Hz", "configured step rate"),
+    ("achieved_rate_hz", "Hz", "steps per wall second in the window, divided by --speed"),
+    ("sim_minus_wall_s", "s", "sim time minus scaled wall time since the last anchor (start/resume/reset/overrun)"),
+    ("max_abs_sim_minus_wall_s", "s", "largest |sim - wall| in the window"),
+    ("overruns", "1", "total stalls longer than the catch-up bound"),
+    ("catchups", "1", "total loop iterations that ran more than one step"),
+    ("slipped_s", "s", "total sim time given up to overruns"),
+    ("work_us", "us", "loop work per step in the window: {p50, p99, max, n}"),
+    ("steps", "1", "total steps"),
+    ("states_published", "1", "total state messages"),
+    ("cmds_received", "1", "total command payloads taken from the network"),
+    ("cmds_accepted", "1", "total commands applied"),
+    ("cmds_rejected", "1", "total rejected commands by reason: {reason: count}"),
+)
+
+
+def diag_message(**fields: Any) -> dict[str, Any]:
+    """One `P/diag` message; the fields must be exactly DIAG_FIELDS (minus v)."""
+    expected = {name for name, _, _ in DIAG_FIELDS} - {"v"}
+    if set(fields) != expected:
+        raise ValueError(f"diag fields mismatch: missing {expected - set(fields)}, extra {set(fields) - expected}")
+    return {"v": PROTOCOL_VERSION, **fields}
+
+
+# ---------------------------------------------------------------- encoding
+class NonFiniteError(ValueError):
+    """A message held NaN or infinity; `path` names the offending field."""
+
+    def __init__(self, path: str):
+        super().__init__(f"non-finite value in {path}")
+        self.path = path
+
+
+def find_non_finite(obj: Any, path: str = "") -> str | None:
+    """Dotted path of the first NaN/inf inside obj, or None."""
+    if isinstance(obj, float):
+        return None if math.isfinite(obj) else (path or "<root>")
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            found = find_non_finite(v, f"{path}.{k}" if path else str(k))
+            if found:
+                return found
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            found = find_non_finite(v, f"{path}[{i}]")
+            if found:
+                return found
+    return None
+
+
+def encode(msg: dict[str, Any]) -> bytes:
+    """Compact UTF-8 JSON; raises NonFiniteError rather than emit NaN/inf."""
+    try:
+        return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+    except ValueError:
+        raise NonFiniteError(find_non_finite(msg) or "<unknown>") from None
+
+
+def decode(payload: bytes | str) -> Any:
+    """Parse a message the server sent (trusted: no validation)."""
+    return json.loads(payload)
+
+
+# ---------------------------------------------------------------- commands
+# `P/cmd` payload: {"id": int?, "<surface>_rad": float?, "throttle": float?}.
+CMD_ID = "id"
+THROTTLE = "throttle"
+MAX_CMD_BYTES = 4096  # checked before parsing: a command is a few dozen bytes
+MAX_CMD_ID = 2**53 - 1  # exact in every JSON implementation (JavaScript too)
+MAX_INT_DIGITS = 20  # longer integer literals are never parsed (CPU bound)
+MAX_BRACKETS = 8  # a flat object has one '{'; deep nesting is refused unparsed
+SURFACE_LIMIT_RAD = math.pi  # sanity bound; vehicle limits clamp inside the sim
+
+# Every rejection reason, so counters can be listed (with zeros) in diag.
+REJECT_EMPTY = "empty"
+REJECT_TOO_LARGE = "too_large"
+REJECT_NOT_UTF8 = "not_utf8"
+REJECT_TOO_DEEP = "too_deep"
+REJECT_BAD_JSON = "bad_json"
+REJECT_NON_FINITE = "non_finite"
+REJECT_INT_TOO_LARGE = "int_too_large"
+REJECT_NOT_OBJECT = "not_object"
+REJECT_DUPLICATE_FIELD = "duplicate_field"
+REJECT_UNKNOWN_FIELD = "unknown_field"
+REJECT_MISSING_FIELDS = "missing_fields"
+REJECT_WRONG_TYPE = "wrong_type"
+REJECT_OUT_OF_RANGE = "out_of_range"
+REJECT_BAD_ID = "bad_id"
+REJECT_STALE_ID = "stale_id"
+REJECT_REASONS = (
+    REJECT_EMPTY,
+    REJECT_TOO_LARGE,
+    REJECT_NOT_UTF8,
+    REJECT_TOO_DEEP,
+    REJECT_BAD_JSON,
+    REJECT_NON_FINITE,
+    REJECT_INT_TOO_LARGE,
+    REJECT_NOT_OBJECT,
+    REJECT_DUPLICATE_FIELD,
+    REJECT_UNKNOWN_FIELD,
+    REJECT_MISSING_FIELDS,
+    REJECT_WRONG_TYPE,
+    REJECT_OUT_OF_RANGE,
+    REJECT_BAD_ID,
+    REJECT_STALE_ID,
+)
+
+
+def control_wire_name(name: str, kind: str) -> str:
+    """Wire name of a vehicle control: surfaces in rad, throttle as a fraction."""
+    if kind == "throttle":
+        return THROTTLE if name == "throttle" else name
+    return f"{name}_rad"
+
+
+@dataclass(frozen=True)
+class CommandSpec:
+    """Which command fields a server accepts and their admissible ranges."""
+
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    @classmethod
+    def from_controls(cls, controls: Iterable[tuple[str, str]]) -> "CommandSpec":
+        """From (name, kind) pairs; kind 'surface' or 'throttle'."""
+        ranges = {}
+        for name, kind in controls:
+            wire = control_wire_name(name, kind)
+            ranges[wire] = (0.0, 1.0) if kind == "throttle" else (-SURFACE_LIMIT_RAD, SURFACE_LIMIT_RAD)
+        return cls(ranges)
+
+
+@dataclass(frozen=True)
+class Command:
+    """A validated command: the control values it sets and its optional id."""
+
+    values: dict[str, float]
+    id: int | None = None
+
+
+@dataclass(frozen=True)
+class Rejection:
+    reason: str  # one of REJECT_REASONS
+    detail: str
+
+
+class _Reject(Exception):
+    def __init__(self, reason: str, detail: str):
+        self.rejection = Rejection(reason, detail)
+
+
+def _no_constant(name: str):
+    raise _Reject(REJECT_NON_FINITE, f"{name} is not a number")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise _Reject(REJECT_NON_FINITE, f"{text[:20]} overflows a float")
+    return value
+
+
+def _bounded_int(text: str) -> int:
+    if len(text) > MAX_INT_DIGITS:
+        raise _Reject(REJECT_INT_TOO_LARGE, f"integer literal of {len(text)} digits")
+    return int(text)
+
+
+def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        raise _Reject(REJECT_DUPLICATE_FIELD, "a field appears twice")
+    return obj
+
+
+def validate_command(payload: bytes, spec: CommandSpec, last_id: int | None = None) -> Command | Rejection:
+    """Validate one raw `P/cmd` payload; never raises.
+
+    Pure: the caller keeps `last_id` (the highest id accepted so far) and
+    counts rejections by `Rejection.reason`.  Cheap checks come first so a
+    hostile payload costs little: size and nesting are refused unparsed.
+    """
+    try:
+        return _validate(payload, spec, last_id)
+    except _Reject as r:
+        return r.rejection
+    except RecursionError:
+        return Rejection(REJECT_TOO_DEEP, "nesting too deep")
+    except Exception as e:  # never let a payload take the loop down
+        return Rejection(REJECT_BAD_JSON, f"{type(e).__name__}: {str(e)[:80]}")
+
+
+def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command | Rejection:
+    if not payload:
+        return Rejection(REJECT_EMPTY, "empty payload")
+    if len(payload) > MAX_CMD_BYTES:
+        return Rejection(REJECT_TOO_LARGE, f"{len(payload)} bytes > {MAX_CMD_BYTES}")
+    try:
+        text = bytes(payload).decode("utf-8")
+    except UnicodeDecodeError as e:
+        return Rejection(REJECT_NOT_UTF8, f"invalid UTF-8 at byte {e.start}")
+    if text.count("[") + text.count("{") > MAX_BRACKETS:
+        return Rejection(REJECT_TOO_DEEP, "too many nested or repeated brackets")
+    try:
+        obj = json.loads(
+            text,
+            parse_constant=_no_constant,
+            parse_float=_finite_float,
+            parse_int=_bounded_int,
+            object_pairs_hook=_unique_pairs,
+        )
+    except json.JSONDecodeError as e:
+        return Rejection(REJECT_BAD_JSON, f"{e.msg} at {e.pos}")
+    if not isinstance(obj, dict):
+        return Rejection(REJECT_NOT_OBJECT, f"payload is a JSON {type(obj).__name__}, not an object")
+
+    unknown = sorted(k for k in obj if k != CMD_ID and k not in spec.ranges)
+    if unknown:
+        known = ", ".join([CMD_ID, *spec.ranges])
+        return Rejection(REJECT_UNKNOWN_FIELD, f"unknown field {unknown[0][:40]!r}; known: {known}")
+
+    cmd_id = obj.get(CMD_ID)
+    if CMD_ID in obj:
+        if type(cmd_id) is not int:  # bool is an int subclass: refuse it too
+            return Rejection(REJECT_WRONG_TYPE, f"id must be an integer, got {type(cmd_id).__name__}")
+        if not 0 <= cmd_id <= MAX_CMD_ID:
+            return Rejection(REJECT_BAD_ID, f"id {cmd_id} outside [0, 2^53-1]")
+        if last_id is not None and cmd_id <= last_id:
+            return Rejection(REJECT_STALE_ID, f"id {cmd_id} not above last accepted id {last_id}")
+
+    values: dict[str, float] = {}
+    for wire, (lo, hi) in spec.ranges.items():
+        if wire not in obj:
+            continue
+        value = obj[wire]
+        if type(value) not in (int, float):
+            return Rejection(REJECT_WRONG_TYPE, f"{wire} must be a number, got {type(value).__name__}")
+        value = float(value)
+        if not lo <= value <= hi:
+            return Rejection(REJECT_OUT_OF_RANGE, f"{wire}={value:g} outside [{lo:g}, {hi:g}]")
+        values[wire] = value
+    if not values:
+        return Rejection(REJECT_MISSING_FIELDS, f"no control field; expected one of {', '.join(spec.ranges)}")
+    return Command(values=values, id=cmd_id)
+
+
+def command_payload(values: dict[str, float], cmd_id: int | None = None) -> bytes:
+    """Client side: the JSON payload of a command."""
+    msg: dict[str, Any] = {}
+    if cmd_id is not None:
+        msg[CMD_ID] = int(cmd_id)
+    msg.update({k: float(v) for k, v in values.items()})
+    return encode(msg)
+
+
+# ---------------------------------------------------------------- controls
+MAX_LOCKSTEP_STEPS = 1_000_000  # per `ctl/step` query
+
+
+def parse_step_request(payload: bytes | None) -> int:
+    """`ctl/step` payload {"n": int} (default 1) -> n; raises ValueError."""
+    obj = _parse_control_payload(payload)
+    n = obj.get("n", 1)
+    if type(n) is not int or not 1 <= n <= MAX_LOCKSTEP_STEPS:
+        raise ValueError(f"n must be an integer in [1, {MAX_LOCKSTEP_STEPS}], got {n!r}")
+    unknown = set(obj) - {"n"}
+    if unknown:
+        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n")
+    return n
+
+
+def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | None]:
+    """`ctl/trim` payload {"altitude_m": .., "mach": ..} (both optional)."""
+    obj = _parse_control_payload(payload)
+    unknown = set(obj) - {"altitude_m", "mach"}
+    if unknown:
+        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in trim request; known: altitude_m, mach")
+    out = []
+    for key in ("altitude_m", "mach"):
+        value = obj.get(key)
+        if value is not None and (type(value) not in (int, float) or not math.isfinite(value)):
+            raise ValueError(f"{key} must be a finite number, got {value!r}")
+        out.append(None if value is None else float(value))
+    return out[0], out[1]
+
+
+def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
+    if not payload:
+        return {}
+    if len(payload) > MAX_CMD_BYTES:
+        raise ValueError(f"request of {len(payload)} bytes > {MAX_CMD_BYTES}")
+    try:
+        obj = json.loads(bytes(payload).decode("utf-8"), parse_constant=_reject_constant_value)
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
+        raise ValueError(f"request is not JSON: {e}") from None
+    if not isinstance(obj, dict):
+        raise ValueError("request must be a JSON object")
+    return obj
+
+
+def _reject_constant_value(name: str):
+    raise ValueError(f"{name} is not allowed")

@@ -1,0 +1,110 @@
+"""Zenoh session configuration from command-line flags, one place for all.
+
+Defaults keep traffic on the loopback: the server listens on
+tcp/127.0.0.1:7447, clients connect there, and multicast scouting is off
+(no discovery traffic on the LAN).  `--zenoh-config FILE` gives a full
+zenoh JSON5 configuration (authentication, access control, TLS); flags
+given explicitly on the command line override the file's endpoints.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Sequence
+
+import zenoh
+
+from server.protocol import DEFAULT_ENDPOINT
+
+
+class ZenohConfigError(ValueError):
+    pass
+
+
+def build_config(
+    *,
+    mode: str,
+    listen: Sequence[str] | None = None,
+    connect: Sequence[str] | None = None,
+    config_file: str | Path | None = None,
+    default_listen: Sequence[str] = (),
+    default_connect: Sequence[str] = (),
+) -> zenoh.Config:
+    """A zenoh.Config for `mode` ('peer' for the server, 'client' for clients).
+
+    listen/connect None means "not given": the file's value if a file is
+    given and sets it, else the default.  Multicast scouting is switched off
+    unless the file explicitly sets it.
+    """
+    if config_file is not None:
+        path = Path(config_file)
+        try:
+            config = zenoh.Config.from_json5(path.read_text())
+        except OSError as e:
+            raise ZenohConfigError(f"cannot read zenoh config {path}: {e}") from None
+        except zenoh.ZError as e:
+            raise ZenohConfigError(f"invalid zenoh config {path}: {e}") from None
+    else:
+        config = zenoh.Config()
+    file_sets = _file_settings(config) if config_file is not None else set()
+
+    if "mode" not in file_sets:
+        _insert(config, "mode", mode)
+    if listen is not None:
+        _insert(config, "listen/endpoints", list(listen))
+    elif "listen" not in file_sets:
+        _insert(config, "listen/endpoints", list(default_listen))
+    if connect is not None:
+        _insert(config, "connect/endpoints", list(connect))
+    elif "connect" not in file_sets:
+        _insert(config, "connect/endpoints", list(default_connect))
+    if "multicast" not in file_sets:
+        _insert(config, "scouting/multicast/enabled", False)
+    return config
+
+
+def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
+    """The server: a peer listening on the loopback by default."""
+    return build_config(
+        mode="peer", listen=listen, connect=connect, config_file=config_file, default_listen=[DEFAULT_ENDPOINT]
+    )
+
+
+def client_config(connect=None, config_file=None, listen=None) -> zenoh.Config:
+    """A client: connects to the server (default tcp/127.0.0.1:7447), listens nowhere."""
+    return build_config(
+        mode="client", listen=listen, connect=connect, config_file=config_file, default_connect=[DEFAULT_ENDPOINT]
+    )
+
+
+def _insert(config: zenoh.Config, key: str, value) -> None:
+    try:
+        config.insert_json5(key, json.dumps(value))
+    except zenoh.ZError as e:
+        raise ZenohConfigError(f"bad zenoh setting {key}={value!r}: {e}") from None
+
+
+def _file_settings(config: zenoh.Config) -> set[str]:
+    """Which of our defaults an explicit file already decides.
+
+    An unset key reads back as null (mode, multicast) or, for listen
+    endpoints, as the per-mode default mapping; a set one as a concrete value.
+    """
+    found = set()
+    if json.loads(config.get_json("mode")) is not None:
+        found.add("mode")
+    if isinstance(json.loads(config.get_json("listen/endpoints")), list):
+        found.add("listen")
+    if json.loads(config.get_json("connect/endpoints")):
+        found.add("connect")
+    if json.loads(config.get_json("scouting/multicast/enabled")) is not None:
+        found.add("multicast")
+    return found
+
+
+def check_endpoint(endpoint: str) -> str:
+    """Light check of a zenoh endpoint string: '<proto>/<address>'."""
+    if "/" not in endpoint or endpoint.startswith("/"):
+        raise ZenohConfigError(f"endpoint {endpoint!r} must look like tcp/127.0.0.1:7447")
+    return endpoint
