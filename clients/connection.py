@@ -1,0 +1,41 @@
+"""Connection flags shared by every client command (pilot, script, record, ...).
+
+    add_connection_arguments(parser)
+    with client_from_args(args) as client: ...
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from server import protocol as P
+
+
+def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("connection")
+    group.add_argument(
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
+        help=f"zenoh endpoint of the server, repeatable (default {P.DEFAULT_ENDPOINT})",
+    )
+    group.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 client configuration")
+    group.add_argument("--prefix", default=P.DEFAULT_PREFIX, help=f"key prefix (default {P.DEFAULT_PREFIX})")
+    group.add_argument("--name", help="server name (default: the only server alive under the prefix)")
+    group.add_argument("--timeout", type=float, default=5.0, metavar="S", help="wait this long for the server (default 5)")
+
+
+def client_from_args(args: argparse.Namespace, wait: bool = True):
+    """A connected Client; raises clients.client.ServerNotFound with a clear message."""
+    from clients.client import Client
+
+    client = Client(
+        connect=args.connect, prefix=args.prefix, name=args.name, zenoh_config=args.zenoh_config, timeout_s=args.timeout
+    )
+    if wait:
+        try:
+            client.wait_for_server(args.timeout)
+        except BaseException:
+            client.close()
+            raise
+    return client

@@ -1,0 +1,139 @@
+"""`flexflight serve`: fly a vehicle file in real time over zenoh.
+
+    flexflight serve                               # baseline vehicle, 1 kHz, tcp/127.0.0.1:7447
+    flexflight serve --vehicle my.yaml --rate 5000 --listen tcp/127.0.0.1:7448
+    flexflight serve --clock fast --paused         # lockstep batch runs via ctl/step
+
+Stops cleanly on Ctrl-C or SIGTERM (liveliness token withdrawn, `stopped`
+event published).  Exit status: 0 after a clean stop, 2 on bad arguments or
+a vehicle/zenoh set-up error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+
+from server import protocol as P
+from server.realtime import DEFAULT_MAX_CATCHUP_S
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--vehicle", metavar="FILE", help="vehicle file (default: the paper's baseline vehicle)")
+    parser.add_argument("--variant", help="vehicle variant inside the file")
+    parser.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="fixed RK4 step rate (default 1000)")
+    parser.add_argument("--clock", choices=P.CLOCKS, default=P.CLOCK_REALTIME, help="realtime (default) or fast")
+    parser.add_argument("--speed", type=float, default=1.0, metavar="X", help="scaled real time (default 1)")
+    parser.add_argument("--publish-every", type=int, default=1, metavar="N", help="publish state every N steps")
+    parser.add_argument(
+        "--max-catchup-ms",
+        type=float,
+        default=DEFAULT_MAX_CATCHUP_S * 1e3,
+        metavar="MS",
+        help="lateness the loop catches up by running steps back to back; beyond it an overrun is counted",
+    )
+    parser.add_argument("--paused", action="store_true", help="start paused (lockstep through ctl/step)")
+    parser.add_argument("--altitude-m", type=float, help="initial trim altitude (default: the vehicle's)")
+    parser.add_argument("--mach", type=float, help="initial trim Mach number (default: the vehicle's)")
+    parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
+    add_network_arguments(parser)
+
+
+def add_network_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--prefix", default=P.DEFAULT_PREFIX, help=f"key prefix (default {P.DEFAULT_PREFIX})")
+    parser.add_argument("--name", help="server name in keys (default: the vehicle's name)")
+    parser.add_argument(
+        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
+    )
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="zenoh endpoint to connect to, repeatable")
+    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
+
+
+def run(args: argparse.Namespace) -> int:
+    t_start = time.perf_counter()
+    err = _check_args(args)
+    if err:
+        print(f"flexflight serve: {err}", file=sys.stderr)
+        return 2
+
+    import zenoh
+
+    from server.server import SimServer
+    from server.vehicle import DEFAULT_VEHICLE_PATH, VehicleError, load_vehicle
+    from server.zenoh_config import ZenohConfigError, server_config
+
+    try:
+        vehicle = load_vehicle(args.vehicle or DEFAULT_VEHICLE_PATH, variant=args.variant)
+    except (VehicleError, OSError) as e:
+        print(f"flexflight serve: cannot load vehicle: {e}", file=sys.stderr)
+        return 2
+    try:
+        keys = P.Keys(args.prefix, args.name or P.key_safe_name(vehicle.name))
+        zconfig = server_config(listen=args.listen, connect=args.connect, config_file=args.zenoh_config)
+    except (ValueError, ZenohConfigError) as e:
+        print(f"flexflight serve: {e}", file=sys.stderr)
+        return 2
+
+    from server.sim import Simulation
+
+    try:
+        sim = Simulation(vehicle, rate_hz=args.rate, altitude_m=args.altitude_m, mach=args.mach)
+    except Exception as e:  # TrimError, bad condition: say what, do not trace back
+        print(f"flexflight serve: cannot start the simulation: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+
+    server = SimServer(
+        sim,
+        keys,
+        zconfig,
+        clock=args.clock,
+        speed=args.speed,
+        publish_every=args.publish_every,
+        max_catchup_s=args.max_catchup_ms / 1e3,
+        log=lambda line: print(line, file=sys.stderr, flush=True),
+    )
+    if args.paused:
+        server.status = P.STATUS_PAUSED
+    try:
+        server.open()
+    except zenoh.ZError as e:
+        print(f"flexflight serve: cannot open zenoh session: {e}", file=sys.stderr)
+        return 2
+
+    def on_signal(signum, frame):
+        server.request_stop(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    if args.duration is not None:
+        signal.signal(signal.SIGALRM, lambda *_: server.request_stop(f"--duration {args.duration:g} s elapsed"))
+        signal.setitimer(signal.ITIMER_REAL, args.duration)
+    print(
+        f"flexflight serve: {keys.base} ready in {time.perf_counter() - t_start:.2f} s "
+        f"(listen {', '.join(args.listen or ['config/default'])})",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        server.serve()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        server.close()
+    return 0
+
+
+def _check_args(args: argparse.Namespace) -> str | None:
+    if not args.rate > 0 or args.rate > 1e6:
+        return f"--rate must be in (0, 1e6] Hz, got {args.rate:g}"
+    if not args.speed > 0 or args.speed > 1e4:
+        return f"--speed must be in (0, 1e4], got {args.speed:g}"
+    if args.publish_every < 1:
+        return f"--publish-every must be >= 1, got {args.publish_every}"
+    if not args.max_catchup_ms * 1e-3 >= 1.0 / args.rate:
+        return "--max-catchup-ms must be at least one step"
+    if args.duration is not None and not args.duration > 0:
+        return "--duration must be positive"
+    return None
