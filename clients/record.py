@@ -1,0 +1,285 @@
+"""`flexflight record`: subscribe to a server and log its stream to Rerun.
+
+    flexflight record --out run.rrd                 # write a recording file
+    flexflight record --spawn                       # stream to a new native viewer
+    flexflight record --viewer-url rerun+http://127.0.0.1:9876/proxy   # to a running viewer
+    flexflight record --repair killed.rrd -o fixed.rrd
+
+`--connect` is the zenoh endpoint of the server, as for every flexflight
+client; the Rerun viewer is addressed with `--spawn` / `--viewer-url`.
+
+Scalars are logged at the full state rate, batched with `send_columns` every
+`--flush-ms` (default 50 ms of sim or wall time, whichever comes first); the
+3D pose and elastic outline are decimated to 50 Hz, the trajectory to 10 Hz
+and the mode bar chart to 20 Hz.  SIGINT/SIGTERM flush and close the file
+(footer written); a SIGKILLed recorder leaves a readable file that lacks at
+most the last flush period and its footer (`--repair` adds one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import signal
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+from clients import rerun_log
+from server import protocol
+
+DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
+
+
+# ---------------------------------------------------------------- arguments
+
+
+def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
+    """The connection flags every client shares (the client library's, once it provides them)."""
+    try:
+        from clients import client as _client  # the shared client library, when present
+        adder = getattr(_client, "add_connection_arguments", None)
+    except ImportError:
+        adder = None
+    if adder is not None:
+        adder(parser)
+        return
+    g = parser.add_argument_group("server connection")
+    g.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help=f"zenoh endpoint of the server (default {protocol.DEFAULT_ENDPOINT}); repeatable")
+    g.add_argument("--zenoh-config", metavar="FILE", help="zenoh JSON5 configuration file")
+    g.add_argument("--prefix", default=protocol.DEFAULT_PREFIX, help="key prefix (default %(default)s)")
+    g.add_argument("--name", default=protocol.Keys().name, help="server name (default %(default)s)")
+    g.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the server (default %(default)s)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_connection_arguments(parser)
+    out = parser.add_argument_group("rerun output")
+    out.add_argument("--out", "-o", metavar="FILE.rrd", help="write the recording to this file")
+    out.add_argument("--spawn", action="store_true", help="spawn a native Rerun viewer and stream to it")
+    out.add_argument("--viewer-url", metavar="URL", nargs="?", const=DEFAULT_VIEWER_URL,
+                     help=f"stream to a running viewer (default URL {DEFAULT_VIEWER_URL})")
+    out.add_argument("--no-footer", action="store_true",
+                     help="write no RRD footer (constant memory for very long runs; --repair adds it later)")
+    out.add_argument("--repair", metavar="KILLED.rrd",
+                     help="rewrite a killed recording (no footer) as a complete file at --out, then exit")
+    what = parser.add_argument_group("what to record")
+    what.add_argument("--vehicle", metavar="FILE", help="vehicle YAML for the 3D outline (default: from the server)")
+    what.add_argument("--exaggerate", type=float, default=20.0,
+                      help="elastic deformation drawn x this factor (default %(default)s)")
+    what.add_argument("--flush-ms", type=float, default=50.0, help="flush period (default %(default)s ms)")
+    what.add_argument("--duration", type=float, help="stop after this many wall seconds")
+    what.add_argument("--until-t", type=float, help="stop once sim time reaches this (s)")
+    what.add_argument("--max-queue", type=int, default=20000,
+                      help="bounded receive queue, states (default %(default)s; overflow is counted and dropped)")
+    what.add_argument("--quiet", "-q", action="store_true", help="print only the final summary")
+
+
+# ---------------------------------------------------------------- zenoh side
+
+
+class _Inbox:
+    """Bounded hand-over from zenoh callback threads to the logging thread."""
+
+    def __init__(self, max_states: int):
+        self.items: collections.deque = collections.deque()
+        self.max_states = max_states
+        self.dropped = 0
+        self.ready = threading.Event()
+
+    def put(self, kind: str, payload: bytes) -> None:
+        if kind == "state" and len(self.items) >= self.max_states:
+            self.dropped += 1
+            return
+        self.items.append((kind, payload))
+        self.ready.set()
+
+
+def _open_session(args):
+    import zenoh
+
+    from server.zenoh_config import client_config
+
+    return zenoh.open(client_config(connect=args.connect, config_file=args.zenoh_config))
+
+
+def query_info(session, keys: protocol.Keys, timeout: float) -> dict | None:
+    """The server's `info` reply, or None if none answered within timeout."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        remaining = max(0.2, min(1.0, deadline - time.monotonic()))
+        for reply in session.get(keys.info, timeout=remaining):
+            if reply.ok is not None:
+                info = protocol.decode(reply.ok.payload.to_bytes())
+                if isinstance(info, dict):
+                    return info
+        time.sleep(0.1)
+    return None
+
+
+def _outline(args, info: dict | None):
+    """The outline to draw: --vehicle FILE, else the info reply's geometry or vehicle file."""
+    from server.vehicle import load_vehicle
+
+    if args.vehicle:
+        return rerun_log.Outline.from_geometry(load_vehicle(args.vehicle).geometry)
+    info = info or {}
+    geo = info.get("geometry")
+    if isinstance(geo, dict):
+        o = rerun_log.Outline.from_dict(geo)
+        if o is not None:
+            return o
+    vehicle = info.get("vehicle")
+    vfile = info.get("vehicle_file") or (vehicle.get("file") if isinstance(vehicle, dict) else None)
+    if vfile and Path(vfile).is_file():
+        try:
+            return rerun_log.Outline.from_geometry(load_vehicle(vfile, info.get("variant")).geometry)
+        except Exception:  # noqa: BLE001 - drawing is optional; the data is not
+            return None
+    return None
+
+
+def _n_modes(info: dict | None) -> int:
+    info = info or {}
+    for key in ("n_modes", "modes"):
+        v = info.get(key)
+        if isinstance(v, int):
+            return v
+        if isinstance(v, list):
+            return len(v)
+    return 0
+
+
+# ---------------------------------------------------------------- rerun side
+
+
+def open_recording(args, blueprint) -> "rerun.RecordingStream":  # noqa: F821
+    import rerun as rr
+
+    rec = rr.RecordingStream("flexflight", recording_id=uuid.uuid4())
+    sinks = []
+    if args.out:
+        sinks.append(rr.FileSink(args.out, write_footer=not args.no_footer))
+    if args.spawn:
+        rr.spawn(connect=False, port=9876, hide_welcome_screen=True)
+        sinks.append(rr.GrpcSink(DEFAULT_VIEWER_URL))
+    elif args.viewer_url:
+        sinks.append(rr.GrpcSink(args.viewer_url))
+    rec.set_sinks(*sinks, default_blueprint=blueprint)
+    return rec
+
+
+class _Stop:
+    """SIGINT/SIGTERM set a flag; the loop then flushes and closes the file."""
+
+    def __init__(self):
+        self.reason: str | None = None
+        self._old = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame):
+        self.reason = signal.Signals(signum).name
+
+    def restore(self):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def run(args) -> int:
+    if args.repair:
+        if not args.out:
+            print("flexflight record: --repair needs --out FIXED.rrd", file=sys.stderr)
+            return 2
+        n = rerun_log.repair(args.repair, args.out)
+        print(f"repaired {args.repair} -> {args.out}: {n} chunks, footer written")
+        return 0
+    if not (args.out or args.spawn or args.viewer_url):
+        print("flexflight record: give --out FILE.rrd, --spawn or --viewer-url", file=sys.stderr)
+        return 2
+
+    keys = protocol.Keys(args.prefix, args.name)
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    try:
+        session = _open_session(args)
+    except Exception as e:  # noqa: BLE001 - bad endpoint/config file: one clear line
+        print(f"flexflight record: cannot open zenoh session: {e}", file=sys.stderr)
+        return 1
+    try:
+        info = query_info(session, keys, args.timeout)
+        if info is None:
+            where = ", ".join(args.connect or [protocol.DEFAULT_ENDPOINT])
+            print(f"flexflight record: no server answered on {keys.info} (via {where}) within {args.timeout:g} s",
+                  file=sys.stderr)
+            return 1
+        return _record(args, session, keys, info, say)
+    finally:
+        session.close()
+
+
+def _record(args, session, keys, info, say) -> int:
+    outline = _outline(args, info)
+    n_modes = _n_modes(info)
+    has_shapes = outline is not None and outline.mode_shapes_m is not None
+    rec = open_recording(args, rerun_log.blueprint(n_modes, args.exaggerate, has_shapes, with_3d=True))
+    logger = rerun_log.StateLogger(rec, outline=outline, exaggeration=args.exaggerate,
+                                   flush_period_s=args.flush_ms / 1e3,
+                                   flush_timeout_s=1.0 if args.out else 0.0)
+    logger.log_static({k: v for k, v in info.items() if isinstance(v, (str, int, float))})
+    inbox = _Inbox(args.max_queue)
+    subs = [session.declare_subscriber(key, (lambda s, k=kind: inbox.put(k, s.payload.to_bytes())))
+            for kind, key in (("state", keys.state), ("diag", keys.diag), ("event", keys.event))]
+    stop = _Stop()
+    say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
+        f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 20 Hz"
+        + (f"; elastic outline x{args.exaggerate:g}" if has_shapes else "; outline drawn rigid (no mode shapes)"
+           if outline is not None else "; no outline"))
+    start = time.monotonic()
+    first_t = None
+    try:
+        while stop.reason is None:
+            if args.duration is not None and time.monotonic() - start >= args.duration:
+                stop.reason = "duration"
+                break
+            inbox.ready.wait(0.01)
+            inbox.ready.clear()
+            while inbox.items and stop.reason is None:
+                kind, payload = inbox.items.popleft()
+                try:
+                    msg = protocol.decode(payload)
+                except ValueError:
+                    continue
+                if not isinstance(msg, dict):
+                    continue
+                if kind == "state":
+                    logger.add(msg)
+                    first_t = logger.last_t if first_t is None else first_t
+                    if args.until_t is not None and logger.last_t >= args.until_t:
+                        stop.reason = "until-t"
+                elif kind == "diag":
+                    logger.diag(msg)
+                else:
+                    logger.event_dict(msg)
+            logger.poll()
+    finally:
+        for s in subs:
+            s.undeclare()
+        logger.close()
+        rec.disconnect()  # writes the footer
+        stop.restore()
+    wall = time.monotonic() - start
+    f = logger.figures()
+    size = os.path.getsize(args.out) if args.out and os.path.exists(args.out) else 0
+    sim = (logger.last_t - first_t) if first_t is not None else 0.0
+    say(f"stopped ({stop.reason}): {f['written']} states over {sim:.3f} s sim / {wall:.1f} s wall "
+        f"({f['written'] / max(wall, 1e-9):.0f} states/s), {f['flushes']} flushes "
+        f"(mean {f['flush_ms_mean']:.2f} ms, max {f['flush_ms_max']:.1f} ms), "
+        f"seq gaps {f['seq_gaps']} ({f['missing_seq']} missing), queue drops {inbox.dropped}, "
+        f"non-finite rejected {f['rejected_nonfinite']}" + (f"; {args.out}: {size / 1e6:.1f} MB" if args.out else ""))
+    if args.quiet:
+        print(f"recorded {f['written']} states to {args.out}")
+    return 0

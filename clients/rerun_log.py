@@ -1,0 +1,457 @@
+"""Rerun logging of flexflight state messages, independent of any transport.
+
+`StateLogger` is fed plain protocol-v1 state dicts (plus diag / event dicts)
+and writes them to an explicit `rr.RecordingStream` on the ``sim_time``
+timeline.  Scalars are buffered per entity and written column-wise with
+`send_columns`, so a 1 kHz stream costs a few calls per flush instead of one
+`log` per sample.  A flush happens when the buffer spans `flush_period_s` of
+sim time, when `flush_period_s` of wall time has passed (see `poll`), or when
+the buffer is full: buffers are bounded, and a killed process loses at most
+one flush period of data.
+
+Entity layout (one entity per vector, SI units as published):
+
+    flight/alpha_beta      [alpha, beta] rad
+    flight/airspeed        m/s            flight/mach        1
+    flight/altitude        m
+    attitude/euler         [phi, theta, psi] rad
+    rates/body             [p, q, r] rad/s
+    position/ned           [north, east, down] m
+    velocity/body          [u, v, w] m/s
+    sensors/<name>         every numeric field of ``sensors`` (q_cockpit_radps, nz_g, ...)
+    controls/<name>        every numeric field of ``controls`` (elevator_rad, throttle)
+    modes/eta, modes/eta_dot   N series each
+    modes/deflection       bar chart of eta (decimated, `bar_rate_hz`)
+    world/airplane         Transform3D body -> NED (decimated, `pose_rate_hz`)
+    world/airplane/outline static undeformed outline (body axes)
+    world/airplane/elastic deformed outline, mode shapes x `exaggeration` (when given)
+    world/trajectory       Points3D of the CG path (decimated, `trail_rate_hz`)
+    diag/<key>             numeric fields of diag messages
+    events                 TextLog: event messages, status changes, recorder notes
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+TIMELINE = "sim_time"
+
+# (entity, state field or None, series names); vectors from the rigid state.
+_VECTORS: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = (
+    ("flight/alpha_beta", ("alpha_rad", "beta_rad"), ("α [rad]", "β [rad]")),
+    ("flight/airspeed", ("airspeed_mps",), ("airspeed [m/s]",)),
+    ("flight/mach", ("mach",), ("Mach",)),
+    ("flight/altitude", ("altitude_m",), ("altitude [m]",)),
+)
+_ARRAYS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("attitude/euler", "euler_rad", ("φ [rad]", "θ [rad]", "ψ [rad]")),
+    ("rates/body", "omega_body_radps", ("p [rad/s]", "q [rad/s]", "r [rad/s]")),
+    ("position/ned", "pos_ned_m", ("north [m]", "east [m]", "down [m]")),
+    ("velocity/body", "vel_body_mps", ("u [m/s]", "v [m/s]", "w [m/s]")),
+)
+
+
+@dataclass(frozen=True)
+class Outline:
+    """What the 3D view draws: body-axes points (m), index pairs, optional mode shapes (N, P, 3) m/unit eta."""
+
+    points_m: np.ndarray
+    lines: np.ndarray
+    mode_shapes_m: np.ndarray | None = None
+
+    @classmethod
+    def from_geometry(cls, geometry) -> Outline | None:
+        """From `server.vehicle.Geometry` (or anything with the same attributes)."""
+        if geometry is None:
+            return None
+        shapes = getattr(geometry, "mode_shapes_m", None)
+        return cls(np.asarray(geometry.points_m, float), np.asarray(geometry.lines, int).reshape(-1, 2),
+                   None if shapes is None else np.asarray(shapes, float))
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> Outline | None:
+        """From the JSON form {points_m, lines, mode_shapes_m?} (e.g. an info reply)."""
+        if not d or not d.get("points_m"):
+            return None
+        shapes = d.get("mode_shapes_m")
+        return cls(np.asarray(d["points_m"], float), np.asarray(d.get("lines", []), int).reshape(-1, 2),
+                   None if shapes is None else np.asarray(shapes, float))
+
+    def deformed(self, eta: np.ndarray, gain: float) -> np.ndarray:
+        """Points displaced by gain * sum_i eta_i * shape_i, shape (rows, P, 3) for eta (rows, N)."""
+        base = self.points_m[None, :, :]
+        if self.mode_shapes_m is None or eta.shape[1] != self.mode_shapes_m.shape[0]:
+            return np.repeat(base, eta.shape[0], axis=0)
+        return base + gain * np.einsum("rn,npk->rpk", eta, self.mode_shapes_m)
+
+    def segments(self, points: np.ndarray) -> np.ndarray:
+        """(rows, P, 3) points -> (rows * L, 2, 3) line segments."""
+        return points[:, self.lines, :].reshape(-1, 2, 3)
+
+
+def euler_to_quat_xyzw(euler: np.ndarray) -> np.ndarray:
+    """3-2-1 Euler angles (rows, 3) -> body-to-NED quaternions (rows, 4) as x, y, z, w."""
+    h = 0.5 * np.asarray(euler, float)
+    cr, sr = np.cos(h[:, 0]), np.sin(h[:, 0])
+    cp, sp = np.cos(h[:, 1]), np.sin(h[:, 1])
+    cy, sy = np.cos(h[:, 2]), np.sin(h[:, 2])
+    return np.stack([
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    ], axis=1)
+
+
+def _numeric_items(d: dict | None, prefix: str = ""):
+    """Flatten a JSON object to (dotted key, float) for its finite numeric leaves."""
+    for k, v in (d or {}).items():
+        key = f"{prefix}{k}"
+        if isinstance(v, bool):
+            yield key, float(v)
+        elif isinstance(v, (int, float)):
+            if math.isfinite(v):
+                yield key, float(v)
+        elif isinstance(v, dict):
+            yield from _numeric_items(v, key + ".")
+
+
+def _finite_state(state: dict) -> bool:
+    """True when every numeric leaf of a state is finite (we never record NaN/Inf)."""
+    for v in state.values():
+        if isinstance(v, float) and not math.isfinite(v):
+            return False
+        if isinstance(v, list) and not all(math.isfinite(x) for x in v if isinstance(x, float)):
+            return False
+        if isinstance(v, dict) and not all(math.isfinite(x) for x in v.values() if isinstance(x, float)):
+            return False
+    return True
+
+
+class _Column:
+    """A bounded, preallocated (capacity, width) float buffer for one entity."""
+
+    def __init__(self, capacity: int, width: int):
+        self.data = np.empty((capacity, width))
+        self.width = width
+
+
+class StateLogger:
+    """Buffers state dicts and writes them to `rec` on the sim_time timeline."""
+
+    def __init__(self, rec: rr.RecordingStream, *, outline: Outline | None = None,
+                 exaggeration: float = 20.0, flush_period_s: float = 0.05, capacity: int = 2048,
+                 pose_rate_hz: float = 50.0, bar_rate_hz: float = 20.0, trail_rate_hz: float = 10.0,
+                 flush_timeout_s: float = 1.0, clock=time.monotonic):
+        self.rec = rec
+        self.outline = outline
+        self.exaggeration = float(exaggeration)
+        self.flush_period_s = float(flush_period_s)
+        self.capacity = int(capacity)
+        self.flush_timeout_s = flush_timeout_s  # 0: do not wait for the sink (viewer-only streams)
+        self._clock = clock
+        self._decimate = {"pose": 1.0 / pose_rate_hz, "bar": 1.0 / bar_rate_hz, "trail": 1.0 / trail_rate_hz}
+        self._next_t = {k: -math.inf for k in self._decimate}
+        self._t = np.empty(capacity)
+        self._cols: dict[str, _Column] = {}
+        self._rows = 0
+        self._n_modes: int | None = None
+        self._last_flush_wall = clock()
+        self._last_status: str | None = None
+        self._last_seq: int | None = None
+        self.last_t: float = 0.0
+        # Figures the recorder reports (and benchmarks print).
+        self.received = 0
+        self.written = 0
+        self.rejected_nonfinite = 0
+        self.seq_gaps = 0
+        self.missing_seq = 0
+        self.flushes = 0
+        self.flush_s_total = 0.0
+        self.flush_s_max = 0.0
+        self._static_done = False
+
+    # ---- static part -------------------------------------------------
+
+    def log_static(self, info: dict | None = None) -> None:
+        """Series names, the outline and the coordinate system; call once before data."""
+        rec = self.rec
+        for entity, _, names in _VECTORS:
+            rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+        for entity, _, names in _ARRAYS:
+            rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)  # NED: z down
+        if self.outline is not None:
+            rec.log("world/airplane/outline",
+                    rr.LineStrips3D(self.outline.segments(self.outline.points_m[None]), colors=[120, 120, 120],
+                                    radii=rr.Radius.ui_points(1.0)), static=True)
+        if info:
+            text = "\n".join(f"{k}: {v}" for k, v in info.items() if k not in ("geometry",))
+            rec.log("vehicle/info", rr.TextDocument(text), static=True)
+        self._static_done = True
+
+    def _log_mode_names(self, n: int) -> None:
+        self._mode_numbers = np.arange(1, n + 1, dtype=float)
+        self.rec.log("modes/eta", rr.SeriesLines(names=[f"η{i + 1}" for i in range(n)]), static=True)
+        self.rec.log("modes/eta_dot", rr.SeriesLines(names=[f"η̇{i + 1} [1/s]" for i in range(n)]), static=True)
+
+    # ---- feeding -----------------------------------------------------
+
+    def add(self, state: dict) -> None:
+        """Buffer one state message; flushes when the buffer is due or full."""
+        self.received += 1
+        seq = state.get("seq")
+        if isinstance(seq, int):
+            if self._last_seq is not None and seq > self._last_seq + 1:
+                self.seq_gaps += 1
+                self.missing_seq += seq - self._last_seq - 1
+            self._last_seq = seq
+        if not _finite_state(state):
+            if self.rejected_nonfinite == 0:
+                self.event(f"recorder: state seq={seq} has NaN/Inf values; such states are not recorded", "WARN")
+            self.rejected_nonfinite += 1
+            return
+        t = float(state["t"])
+        status = state.get("status")
+        if status != self._last_status:
+            self.event(f"status: {status}", "WARN" if status in ("diverged", "fallback") else "INFO", t=t)
+            self._last_status = status
+        if self._rows and (self._rows >= self.capacity or t - self._t[0] >= self.flush_period_s):
+            self.flush()
+        i = self._rows
+        self._t[i] = t
+        for entity, fields, _ in _VECTORS:
+            self._put(entity, i, [state[f] for f in fields])
+        for entity, field, _ in _ARRAYS:
+            self._put(entity, i, state[field])
+        for group in ("sensors", "controls"):
+            for key, v in (state.get(group) or {}).items():
+                if isinstance(v, (int, float)) and not isinstance(v, bool):
+                    self._put(f"{group}/{key}", i, (v,))
+        eta = state.get("eta") or []
+        if self._n_modes is None:
+            self._n_modes = len(eta)
+            if eta:
+                self._log_mode_names(len(eta))
+        if eta:
+            self._put("modes/eta", i, eta)
+            self._put("modes/eta_dot", i, state["eta_dot"])
+        self._rows += 1
+        self.last_t = t
+
+    def _put(self, entity: str, i: int, values) -> None:
+        col = self._cols.get(entity)
+        if col is None:
+            col = self._cols[entity] = _Column(self.capacity, len(values))
+            col.data[:] = np.nan
+        if len(values) != col.width:
+            raise ValueError(f"{entity}: expected {col.width} values, got {len(values)}")
+        col.data[i] = values
+
+    def diag(self, d: dict) -> None:
+        """Numeric fields of a diag message as scalars at the latest sim time (or its own 't')."""
+        t = d.get("t", self.last_t)
+        t = float(t) if isinstance(t, (int, float)) and math.isfinite(t) else self.last_t
+        self.rec.set_time(TIMELINE, duration=t)
+        for key, v in _numeric_items(d):
+            if key in ("t", "v"):
+                continue
+            self.rec.log(f"diag/{key.replace('.', '/')}", rr.Scalars(v))
+
+    def event(self, message: str, level: str = "INFO", t: float | None = None) -> None:
+        self.rec.set_time(TIMELINE, duration=self.last_t if t is None else t)
+        self.rec.log("events", rr.TextLog(message, level=level))
+
+    def event_dict(self, d: dict) -> None:
+        msg = d.get("message") or str(d)
+        t = d.get("t")
+        self.event(str(msg), str(d.get("level", "INFO")).upper(),
+                   t=float(t) if isinstance(t, (int, float)) and math.isfinite(t) else None)
+
+    # ---- writing -----------------------------------------------------
+
+    def poll(self) -> bool:
+        """Flush when `flush_period_s` of wall time has passed since the last flush; True if flushed."""
+        if self._clock() - self._last_flush_wall >= self.flush_period_s:
+            self.flush()
+            return True
+        return False
+
+    def flush(self) -> None:
+        """Write the buffered rows as columns and wait (up to flush_timeout_s) for the sink."""
+        start = time.perf_counter()
+        n = self._rows
+        if n:
+            t = self._t[:n].copy()
+            self._log_decimated(t)
+            idx = [rr.TimeColumn(TIMELINE, duration=t)]
+            for entity, col in self._cols.items():
+                data = col.data[:n]
+                ok = ~np.isnan(data[:, 0])  # sensors/controls absent in some rows
+                if ok.all():
+                    self.rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=data))
+                elif ok.any():
+                    self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t[ok])],
+                                          columns=rr.Scalars.columns(scalars=data[ok]))
+                col.data[:n] = np.nan
+            self.written += n
+            self._rows = 0
+        if self.flush_timeout_s > 0:
+            self.rec.flush(timeout_sec=self.flush_timeout_s)
+        else:
+            self.rec.flush(timeout_sec=0.0)
+        dt = time.perf_counter() - start
+        self.flushes += 1
+        self.flush_s_total += dt
+        self.flush_s_max = max(self.flush_s_max, dt)
+        self._last_flush_wall = self._clock()
+
+    def _pick(self, kind: str, t: np.ndarray) -> np.ndarray:
+        """Row indices at most one per decimation period of `kind` (sim time)."""
+        period = self._decimate[kind]
+        rows = []
+        nxt = self._next_t[kind]
+        for i, ti in enumerate(t):
+            if ti >= nxt or ti < nxt - 2 * period:  # also restart after time jumps back (reset)
+                rows.append(i)
+                nxt = ti + period
+        self._next_t[kind] = nxt
+        return np.asarray(rows, dtype=int)
+
+    def _log_decimated(self, t: np.ndarray) -> None:
+        pos = self._cols["position/ned"].data
+        euler = self._cols["attitude/euler"].data
+        rows = self._pick("pose", t)
+        if rows.size:
+            idx = [rr.TimeColumn(TIMELINE, duration=t[rows])]
+            self.rec.send_columns("world/airplane", indexes=idx, columns=rr.Transform3D.columns(
+                translation=pos[rows], quaternion=euler_to_quat_xyzw(euler[rows])))
+            eta_col = self._cols.get("modes/eta")
+            o = self.outline
+            if o is not None and o.mode_shapes_m is not None and eta_col is not None:
+                pts = o.deformed(eta_col.data[rows], self.exaggeration)
+                self.rec.send_columns("world/airplane/elastic", indexes=idx, columns=rr.LineStrips3D.columns(
+                    strips=o.segments(pts), colors=np.tile([255, 140, 0, 255], (rows.size * len(o.lines), 1))
+                ).partition([len(o.lines)] * rows.size))
+        rows = self._pick("trail", t)
+        if rows.size:
+            self.rec.send_columns("world/trajectory", indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
+                                  columns=rr.Points3D.columns(positions=pos[rows]))
+        eta_col = self._cols.get("modes/eta")
+        if eta_col is not None:
+            for i in self._pick("bar", t):  # BarChart takes one 1-D tensor per log call
+                self.rec.set_time(TIMELINE, duration=float(t[i]))
+                self.rec.log("modes/deflection", rr.BarChart(eta_col.data[i].copy(), abscissa=self._mode_numbers))
+
+    def close(self) -> None:
+        """Flush what is buffered and wait for the sink (the footer is written on disconnect)."""
+        self.flush()
+        self.rec.flush(timeout_sec=max(self.flush_timeout_s, 5.0))
+
+    def figures(self) -> dict:
+        return {
+            "received": self.received, "written": self.written, "rejected_nonfinite": self.rejected_nonfinite,
+            "seq_gaps": self.seq_gaps, "missing_seq": self.missing_seq, "flushes": self.flushes,
+            "flush_ms_mean": 1e3 * self.flush_s_total / max(self.flushes, 1), "flush_ms_max": 1e3 * self.flush_s_max,
+        }
+
+
+def blueprint(n_modes: int, exaggeration: float, has_shapes: bool, with_3d: bool = True) -> rrb.Blueprint:
+    """Default layout: 3D views + mode bars on the left, grouped time series on the right."""
+    series = [
+        rrb.TimeSeriesView(name="α, β [rad]", origin="flight/alpha_beta"),
+        rrb.TimeSeriesView(name="Airspeed [m/s]", origin="flight/airspeed"),
+        rrb.TimeSeriesView(name="Altitude [m]", origin="flight/altitude"),
+        rrb.TimeSeriesView(name="Euler angles [rad]", origin="attitude/euler"),
+        rrb.TimeSeriesView(name="Body rates, cockpit q [rad/s]", origin="/",
+                           contents=["rates/body", "sensors/q_cockpit_radps"]),
+        rrb.TimeSeriesView(name="Controls", origin="controls"),
+    ]
+    if n_modes:
+        series += [rrb.TimeSeriesView(name="η", origin="modes/eta"),
+                   rrb.TimeSeriesView(name="η̇ [1/s]", origin="modes/eta_dot")]
+    left = []
+    if with_3d:
+        shape_note = f"elastic ×{exaggeration:g}" if has_shapes else "rigid outline (no mode shapes)"
+        left += [
+            rrb.Spatial3DView(name=f"Airplane, body axes ({shape_note})", origin="world/airplane"),
+            rrb.Spatial3DView(name="Trajectory (NED)", origin="world",
+                              contents=["+ world/**", "- world/airplane/elastic"],
+                              time_ranges=rrb.VisibleTimeRange(
+                                  TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                  end=rrb.TimeRangeBoundary.cursor_relative())),
+        ]
+    if n_modes:
+        left.append(rrb.BarChartView(name="Modal deflections η (now)", origin="modes/deflection"))
+    left.append(rrb.TextLogView(name="Events", origin="events"))
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(*left), rrb.Grid(*series, grid_columns=2), column_shares=[2, 3]),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"),
+        collapse_panels=True,
+    )
+
+
+# ---- reading back (tests, plots, repair) ---------------------------------
+
+
+def read_scalars(path, entities: list[str] | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Scalar entities of an .rrd as {entity: (t_s (rows,), values (rows, width))}, sorted by sim time.
+
+    Uses the rerun-sdk chunk reader, which also reads files without a footer
+    (a killed recorder's), so this doubles as a readability check.
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no footer" on a killed file is expected here
+        reader = rr.chunk.RrdReader(str(path))
+        parts: dict[str, list] = {}
+        for chunk in reader.stream():
+            rb = chunk.to_record_batch()
+            names = rb.schema.names
+            if "Scalars:scalars" not in names or TIMELINE not in names:
+                continue
+            entity = chunk.entity_path.lstrip("/")
+            if entities is not None and entity not in entities:
+                continue
+            t = rb.column(TIMELINE).cast("int64").to_numpy() * 1e-9
+            s = rb.column("Scalars:scalars")
+            v = s.flatten().to_numpy(zero_copy_only=False).reshape(len(s), -1)
+            parts.setdefault(entity, []).append((t, v))
+    out = {}
+    for entity, chunks in parts.items():
+        t = np.concatenate([c[0] for c in chunks])
+        v = np.concatenate([c[1] for c in chunks])
+        order = np.argsort(t, kind="stable")
+        out[entity] = (t[order], v[order])
+    return out
+
+
+def entity_paths(path) -> set[str]:
+    """Every entity path in an .rrd (without the leading slash)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {c.entity_path.lstrip("/") for c in rr.chunk.RrdReader(str(path)).stream()}
+
+
+def repair(src, dst) -> int:
+    """Rewrite a (possibly killed, footer-less) .rrd into a complete one with a footer; returns chunk count."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = rr.chunk.RrdReader(str(src))
+        stores = reader.recordings()
+        if not stores:
+            raise ValueError(f"{src}: no recording in file")
+        store = reader.stream().collect()
+        store.write_rrd(str(dst), application_id=stores[0].application_id, recording_id=stores[0].recording_id)
+        return len(store)

@@ -1,0 +1,199 @@
+"""The Rerun logger on its own: feed state dicts, write a real .rrd, read it back with the rerun-sdk reader."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from clients import rerun_log
+from clients.rerun_log import Outline, StateLogger, entity_paths, read_scalars
+from server.vehicle import load_vehicle
+
+N_MODES = 4
+rr.set_strict_mode(True)  # a rejected send_columns raises instead of warning
+
+
+def make_state(k: int, dt: float = 1e-3) -> dict:
+    t = k * dt
+    return {
+        "v": 1, "seq": k, "t": t,
+        "pos_ned_m": [200.0 * t, 1.0, -1524.0 + math.sin(t)],
+        "vel_body_mps": [200.0, 0.0, 5.0 + t],
+        "omega_body_radps": [0.0, 0.01 * math.sin(3 * t), 0.001],
+        "euler_rad": [0.01 * t, 0.05, 0.2 * t],
+        "alpha_rad": 0.05 + 0.001 * t, "beta_rad": 0.0, "airspeed_mps": 200.0 + t, "mach": 0.6,
+        "altitude_m": 1524.0 - math.sin(t),
+        "eta": [0.1 * math.sin(12 * t), 0.01, 0.0, -0.02 * t],
+        "eta_dot": [1.2 * math.cos(12 * t), 0.0, 0.0, -0.02],
+        "sensors": {"q_cockpit_radps": 0.01 * math.cos(t), "nz_g": 1.0 + t},
+        "controls": {"elevator_rad": -0.01 * t, "throttle": 0.5},
+        "cmd_id": None, "status": "running",
+    }
+
+
+def outline_with_shapes() -> Outline:
+    g = load_vehicle().geometry
+    shapes = np.zeros((N_MODES, len(g.points_m), 3))
+    shapes[0, :, 2] = np.abs(g.points_m[:, 1]) / 10.0  # a made-up wing bending shape
+    return Outline(np.asarray(g.points_m), np.asarray(g.lines), shapes)
+
+
+def record(path, states, **kw) -> StateLogger:
+    rec = rr.RecordingStream("flexflight-test", recording_id=f"test-{os.getpid()}-{time.monotonic_ns()}")
+    rec.set_sinks(rr.FileSink(str(path)), default_blueprint=rerun_log.blueprint(N_MODES, 20.0, True))
+    logger = StateLogger(rec, outline=outline_with_shapes(), **kw)
+    logger.log_static({"vehicle": "test"})
+    for s in states:
+        logger.add(s)
+    logger.diag({"v": 1, "t": states[-1]["t"], "achieved_rate_hz": 1000.0, "work_us": {"p50": 12.0}})
+    logger.event_dict({"message": "hello", "t": 0.5})
+    logger.close()
+    rec.disconnect()
+    return logger
+
+
+def test_roundtrip_paths_rows_values(tmp_path):
+    path = tmp_path / "run.rrd"
+    states = [make_state(k) for k in range(1500)]
+    logger = record(path, states)
+    assert logger.written == 1500
+
+    paths = entity_paths(path)
+    expected = {"flight/alpha_beta", "flight/airspeed", "flight/mach", "flight/altitude", "attitude/euler",
+                "rates/body", "position/ned", "velocity/body", "sensors/q_cockpit_radps", "sensors/nz_g",
+                "controls/elevator_rad", "controls/throttle", "modes/eta", "modes/eta_dot", "modes/deflection",
+                "world/airplane", "world/airplane/outline", "world/airplane/elastic", "world/trajectory",
+                "events", "diag/achieved_rate_hz", "diag/work_us/p50"}
+    assert expected <= paths, expected - paths
+
+    data = read_scalars(path)
+    t_pub = np.array([s["t"] for s in states])
+    checks = {
+        "flight/alpha_beta": lambda s: [s["alpha_rad"], s["beta_rad"]],
+        "flight/airspeed": lambda s: [s["airspeed_mps"]],
+        "flight/altitude": lambda s: [s["altitude_m"]],
+        "attitude/euler": lambda s: s["euler_rad"],
+        "rates/body": lambda s: s["omega_body_radps"],
+        "position/ned": lambda s: s["pos_ned_m"],
+        "sensors/q_cockpit_radps": lambda s: [s["sensors"]["q_cockpit_radps"]],
+        "controls/elevator_rad": lambda s: [s["controls"]["elevator_rad"]],
+        "modes/eta": lambda s: s["eta"],
+        "modes/eta_dot": lambda s: s["eta_dot"],
+    }
+    for entity, get in checks.items():
+        t, v = data[entity]
+        assert len(t) == len(states), entity
+        np.testing.assert_allclose(t, t_pub, atol=1e-9, err_msg=entity)  # sim_time is stored in ns
+        np.testing.assert_array_equal(v, np.array([get(s) for s in states], float), err_msg=entity)
+
+
+def test_decimated_3d_and_bars(tmp_path):
+    path = tmp_path / "run.rrd"
+    record(path, [make_state(k) for k in range(1000)])  # 1 s at 1 kHz
+    counts = {}
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for chunk in rr.chunk.RrdReader(str(path)).stream():
+            counts[chunk.entity_path] = counts.get(chunk.entity_path, 0) + chunk.num_rows
+    assert counts["/world/airplane"] == 50  # 50 Hz pose
+    assert counts["/world/airplane/elastic"] == 50
+    assert counts["/world/trajectory"] == 10  # 10 Hz trail
+    assert counts["/modes/deflection"] == 20  # 20 Hz bars
+
+
+def test_nonfinite_states_are_not_recorded(tmp_path):
+    path = tmp_path / "run.rrd"
+    states = [make_state(k) for k in range(200)]
+    states[50]["alpha_rad"] = float("nan")
+    states[60]["eta"][2] = float("inf")
+    states[70]["sensors"]["nz_g"] = float("-inf")
+    logger = record(path, states)
+    assert logger.rejected_nonfinite == 3
+    for entity, (t, v) in read_scalars(path).items():
+        assert np.isfinite(v).all(), entity
+        if not entity.startswith("diag/"):
+            assert len(t) == 197, entity
+
+
+def test_time_based_flush_bounds_loss(tmp_path):
+    """Each flush covers at most flush_period of sim time, and poll() flushes on wall time when idle."""
+    path = tmp_path / "run.rrd"
+    rec = rr.RecordingStream("flexflight-test", recording_id="flush-test")
+    rec.set_sinks(rr.FileSink(str(path)))
+    clock = [0.0]
+    logger = StateLogger(rec, flush_period_s=0.05, clock=lambda: clock[0])
+    for k in range(120):
+        logger.add(make_state(k))
+    assert logger.flushes == 2  # at t=0.05 and t=0.10 of sim time
+    assert not logger.poll()  # no wall time has passed
+    clock[0] = 0.06
+    assert logger.poll()  # idle stream: wall-time flush
+    assert logger.written == 120
+    rec.disconnect()
+
+
+KILL_SCRIPT = textwrap.dedent("""
+    import sys, time, rerun as rr
+    sys.path.insert(0, {root!r})
+    from tests.test_record_log import make_state
+    from clients.rerun_log import StateLogger
+    rec = rr.RecordingStream("flexflight-test", recording_id="killed")
+    rec.set_sinks(rr.FileSink(sys.argv[1]))
+    logger = StateLogger(rec, flush_period_s=0.05)
+    k = 0
+    t0 = time.monotonic()
+    while True:  # real-time 1 kHz feed until killed
+        while k < (time.monotonic() - t0) * 1000:
+            logger.add(make_state(k)); k += 1
+        logger.poll()
+        if k == 500:
+            print("running", flush=True)
+        time.sleep(0.0005)
+""")
+
+
+def test_sigkill_leaves_readable_file_and_repair(tmp_path):
+    path = tmp_path / "killed.rrd"
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT.format(root=root), str(path)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "running"
+        time.sleep(0.7)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    t, v = read_scalars(path)["flight/airspeed"]
+    assert len(t) > 500
+    np.testing.assert_allclose(np.diff(t), 1e-3, atol=1e-9)  # contiguous, nothing lost mid-file
+    fixed = tmp_path / "fixed.rrd"
+    rerun_log.repair(path, fixed)
+    assert rr.chunk.RrdReader(str(fixed)).store() is not None  # has a footer/manifest now
+    t2, _ = read_scalars(fixed)["flight/airspeed"]
+    np.testing.assert_array_equal(t2, t)
+
+
+@pytest.mark.parametrize("n", [20000])
+def test_benchmark_logger_throughput(tmp_path, n):
+    """Benchmark (prints, no assert on speed): states/s through the logger into a file."""
+    states = [make_state(k) for k in range(n)]
+    t0 = time.perf_counter()
+    logger = record(tmp_path / "bench.rrd", states)
+    dt = time.perf_counter() - t0
+    f = logger.figures()
+    print(f"\nlogger: {n / dt:.0f} states/s; {f['flushes']} flushes, mean {f['flush_ms_mean']:.2f} ms, "
+          f"max {f['flush_ms_max']:.1f} ms; {os.path.getsize(tmp_path / 'bench.rrd') / n:.0f} bytes/state")
+    assert logger.written == n
