@@ -15,7 +15,7 @@ import numpy as np
 from server.core import params as P
 from server.core import state as S
 from server.core.atmosphere import RHO0, atmosphere
-from server.core.jit import kernel
+from server.core.jit import dot_kernel, kernel
 
 
 @kernel
@@ -37,41 +37,57 @@ def thrust_magnitude(throttle, rho, p):
     return throttle * sc[P.S_MAX_THRUST] * (rho / RHO0) ** sc[P.S_THRUST_DENSITY_EXP]
 
 
-@kernel
-def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, q_out, a_alpha_dot, a_beta_dot):
+# Rows of the force scratch array, shape (6, width): see `scratch`.
+W_Q, W_A_ALPHA_DOT, W_A_BETA_DOT, W_STATIC_TERMS, W_RATE_TERMS = 0, 1, 2, 3, 4
+
+
+@dot_kernel
+def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, work):
     """Generalized forces (Table 3 form) without the alpha_dot and beta_dot terms.
 
-    Writes Q into q_out (6+N) and the per-row sensitivities dQ/d(alpha_dot)
-    and dQ/d(beta_dot) into a_alpha_dot, a_beta_dot, so the caller can solve
-    the alpha_dot coupling exactly.
+    Leaves Q in work[W_Q] and the per-row sensitivities dQ/d(alpha_dot) and
+    dQ/d(beta_dot) in work[W_A_ALPHA_DOT], work[W_A_BETA_DOT], so the caller
+    can solve the alpha_dot coupling exactly.
     """
     cs, cr = p.coef_static, p.coef_rate
-    sc = p.scalars
-    area = sc[P.S_AREA]
+    n_rows = P.N_RIGID_ROWS + n_modes
     n_surf = u.shape[0] - 1
-    eta0 = S.ETA0
-    etad0 = S.ETA0 + n_modes
+    n_static, n_rate = cs.shape[1], cr.shape[1]
+    # The term vectors s and d of server.core.params (alpha_dot, beta_dot = 0).
+    zs, zr = work[W_STATIC_TERMS], work[W_RATE_TERMS]
+    zs[P.COL_CONST] = 1.0
+    zs[P.COL_ALPHA] = alpha
+    zs[P.COL_BETA] = beta
+    for k in range(n_surf):
+        zs[P.COL_SURFACE0 + k] = u[k]
+    for j in range(n_modes):
+        zs[P.COL_SURFACE0 + n_surf + j] = x[S.ETA0 + j]
+        zr[P.RCOL_ETA_DOT0 + j] = x[S.ETA0 + n_modes + j]
+    zr[P.RCOL_ALPHA_DOT] = 0.0
+    zr[P.RCOL_BETA_DOT] = 0.0
+    zr[P.RCOL_P] = x[S.P_RATE]
+    zr[P.RCOL_Q] = x[S.Q_RATE]
+    zr[P.RCOL_R] = x[S.R_RATE]
+    qs_area = qbar * p.scalars[P.S_AREA]
     half_over_v = 0.5 / airspeed
-    for r in range(P.N_RIGID_ROWS + n_modes):
-        static = cs[r, P.COL_CONST] + cs[r, P.COL_ALPHA] * alpha + cs[r, P.COL_BETA] * beta
-        for k in range(n_surf):
-            static += cs[r, P.COL_SURFACE0 + k] * u[k]
-        col = P.COL_SURFACE0 + n_surf
-        for j in range(n_modes):
-            static += cs[r, col + j] * x[eta0 + j]
-        rate = cr[r, P.RCOL_P] * x[S.P_RATE] + cr[r, P.RCOL_Q] * x[S.Q_RATE] + cr[r, P.RCOL_R] * x[S.R_RATE]
-        for j in range(n_modes):
-            rate += cr[r, P.RCOL_ETA_DOT0 + j] * x[etad0 + j]
-        scale = qbar * area * p.ref_length[r]
+    for r in range(n_rows):
+        cs_row, cr_row = cs[r], cr[r]
+        static = 0.0
+        for t in range(n_static):
+            static += cs_row[t] * zs[t]
+        rate = 0.0
+        for t in range(n_rate):
+            rate += cr_row[t] * zr[t]
+        scale = qs_area * p.ref_length[r]
         rate_scale = scale * p.rate_length[r] * half_over_v
-        q_out[r] = scale * static + rate_scale * rate
-        a_alpha_dot[r] = rate_scale * cr[r, P.RCOL_ALPHA_DOT]
-        a_beta_dot[r] = rate_scale * cr[r, P.RCOL_BETA_DOT]
+        work[W_Q, r] = scale * static + rate_scale * rate
+        work[W_A_ALPHA_DOT, r] = rate_scale * cr[r, P.RCOL_ALPHA_DOT]
+        work[W_A_BETA_DOT, r] = rate_scale * cr[r, P.RCOL_BETA_DOT]
 
 
 @kernel
-def derivatives(x, u, p, xdot, q_work, a_work, b_work):
-    """xdot = f(x, u).  q_work, a_work, b_work: scratch arrays of length 6+N.
+def derivatives(x, u, p, xdot, work):
+    """xdot = f(x, u).  work: scratch array from `scratch`, see W_*.
 
     Returns (alpha_dot, beta_dot, thrust) for the output function.
     """
@@ -97,12 +113,12 @@ def derivatives(x, u, p, xdot, q_work, a_work, b_work):
     rx, ry, rz = sc[P.S_THRUST_POINT], sc[P.S_THRUST_POINT + 1], sc[P.S_THRUST_POINT + 2]
 
     # 4. Generalized forces without the alpha_dot/beta_dot terms.
-    static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, q_work, a_work, b_work)
+    static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, work)
 
     # 5. Translational equations (Table 1), first with alpha_dot = beta_dot = 0.
-    fx = q_work[P.ROW_X] + tx
-    fy = q_work[P.ROW_Y] + ty
-    fz = q_work[P.ROW_Z] + tz
+    fx = work[W_Q, P.ROW_X] + tx
+    fy = work[W_Q, P.ROW_Y] + ty
+    fz = work[W_Q, P.ROW_Z] + tz
     du0 = fx / mass + rr * vv - qr * ww - g * sth
     dv0 = fy / mass + pr * ww - rr * uu + g * sphi * cth
     dw0 = fz / mass + qr * uu - pr * vv + g * cphi * cth
@@ -118,8 +134,8 @@ def derivatives(x, u, p, xdot, q_work, a_work, b_work):
     kb_u = -vv * uu / (v2 * v_uw)
     kb_v = v_uw / v2
     kb_w = -vv * ww / (v2 * v_uw)
-    ax, ay, az = a_work[P.ROW_X] / mass, a_work[P.ROW_Y] / mass, a_work[P.ROW_Z] / mass
-    bx, by, bz = b_work[P.ROW_X] / mass, b_work[P.ROW_Y] / mass, b_work[P.ROW_Z] / mass
+    ax, ay, az = work[W_A_ALPHA_DOT, P.ROW_X] / mass, work[W_A_ALPHA_DOT, P.ROW_Y] / mass, work[W_A_ALPHA_DOT, P.ROW_Z] / mass
+    bx, by, bz = work[W_A_BETA_DOT, P.ROW_X] / mass, work[W_A_BETA_DOT, P.ROW_Y] / mass, work[W_A_BETA_DOT, P.ROW_Z] / mass
     # [1 - ka.a, -ka.b; -kb.a, 1 - kb.b] [ad; bd] = [ka.d0; kb.d0]
     m11 = 1.0 - (ka_u * ax + ka_w * az)
     m12 = -(ka_u * bx + ka_w * bz)
@@ -131,7 +147,7 @@ def derivatives(x, u, p, xdot, q_work, a_work, b_work):
     alpha_dot = (r1 * m22 - m12 * r2) / det
     beta_dot = (m11 * r2 - m21 * r1) / det
     for r in range(P.N_RIGID_ROWS + n_modes):
-        q_work[r] += a_work[r] * alpha_dot + b_work[r] * beta_dot
+        work[W_Q, r] += work[W_A_ALPHA_DOT, r] * alpha_dot + work[W_A_BETA_DOT, r] * beta_dot
 
     xdot[S.VEL_U] = du0 + ax * alpha_dot + bx * beta_dot
     xdot[S.VEL_V] = dv0 + ay * alpha_dot + by * beta_dot
@@ -142,9 +158,9 @@ def derivatives(x, u, p, xdot, q_work, a_work, b_work):
     hx = J[0, 0] * pr + J[0, 1] * qr + J[0, 2] * rr
     hy = J[1, 0] * pr + J[1, 1] * qr + J[1, 2] * rr
     hz = J[2, 0] * pr + J[2, 1] * qr + J[2, 2] * rr
-    mx = q_work[P.ROW_L] + (ry * tz - rz * ty) - (qr * hz - rr * hy)
-    my = q_work[P.ROW_M] + (rz * tx - rx * tz) - (rr * hx - pr * hz)
-    mz = q_work[P.ROW_N] + (rx * ty - ry * tx) - (pr * hy - qr * hx)
+    mx = work[W_Q, P.ROW_L] + (ry * tz - rz * ty) - (qr * hz - rr * hy)
+    my = work[W_Q, P.ROW_M] + (rz * tx - rx * tz) - (rr * hx - pr * hz)
+    mz = work[W_Q, P.ROW_N] + (rx * ty - ry * tx) - (pr * hy - qr * hx)
     xdot[S.P_RATE] = Jinv[0, 0] * mx + Jinv[0, 1] * my + Jinv[0, 2] * mz
     xdot[S.Q_RATE] = Jinv[1, 0] * mx + Jinv[1, 1] * my + Jinv[1, 2] * mz
     xdot[S.R_RATE] = Jinv[2, 0] * mx + Jinv[2, 1] * my + Jinv[2, 2] * mz
@@ -171,16 +187,16 @@ def derivatives(x, u, p, xdot, q_work, a_work, b_work):
         om = p.mode_omega[i]
         xdot[S.ETA0 + i] = eta_dot
         xdot[S.ETA0 + n_modes + i] = (
-            q_work[P.N_RIGID_ROWS + i] / p.mode_mass[i] - 2.0 * p.mode_zeta[i] * om * eta_dot - om * om * eta
+            work[W_Q, P.N_RIGID_ROWS + i] / p.mode_mass[i] - 2.0 * p.mode_zeta[i] * om * eta_dot - om * om * eta
         )
     return alpha_dot, beta_dot, thrust
 
 
 @kernel
-def outputs(x, u, p, y, xdot, q_work, a_work, b_work):
+def outputs(x, u, p, y, xdot, work):
     """Air data and sensors, in the order of server.core.state.OUTPUTS."""
     n_modes = p.mode_omega.shape[0]
-    alpha_dot, _, thrust = derivatives(x, u, p, xdot, q_work, a_work, b_work)
+    alpha_dot, _, thrust = derivatives(x, u, p, xdot, work)
     airspeed, alpha, beta, _, sound, qbar = air_data(x, p)
     q_cockpit = x[S.Q_RATE]
     for i in range(n_modes):
@@ -194,13 +210,16 @@ def outputs(x, u, p, y, xdot, q_work, a_work, b_work):
     y[S.OUT_ALPHA_DOT] = alpha_dot
     y[S.OUT_Q_COCKPIT] = q_cockpit
     # Load factor at the CG along -z body: aerodynamic + thrust specific force / g.
-    y[S.OUT_NZ] = -(q_work[P.ROW_Z] + thrust * p.scalars[P.S_THRUST_AXIS + 2]) / (
+    y[S.OUT_NZ] = -(work[W_Q, P.ROW_Z] + thrust * p.scalars[P.S_THRUST_AXIS + 2]) / (
         p.scalars[P.S_MASS] * p.scalars[P.S_GRAVITY]
     )
     y[S.OUT_THRUST] = thrust
 
 
-def scratch(n_modes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scratch arrays for `derivatives` (allocated once by the caller)."""
-    n = P.N_RIGID_ROWS + n_modes
-    return np.zeros(n), np.zeros(n), np.zeros(n)
+def scratch_width(n_modes: int, n_controls: int) -> int:
+    return n_modes + max(P.N_RIGID_ROWS, P.COL_SURFACE0 + n_controls - 1, P.RCOL_ETA_DOT0)
+
+
+def scratch(n_modes: int, n_controls: int) -> np.ndarray:
+    """Scratch array for `derivatives` (allocated once by the caller)."""
+    return np.zeros((5, scratch_width(n_modes, n_controls)))

@@ -9,3 +9,10 @@ more here than the last few per cent of speed.
 import numba
 
 kernel = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+# For the generalized-force dot products only: allowing reassociation lets the
+# sums vectorize.  Results stay deterministic (same code, same order); they
+# differ from the pure-Python function at round-off level.  No 'nnan'/'ninf':
+# non-finite values must still propagate and be caught.
+dot_kernel = numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"}, error_model="numpy")

@@ -9,7 +9,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from server.core.eom import derivatives
+from server.core.eom import derivatives, scratch
+from server.core.state import n_states
 from server.core.jit import kernel
 
 
@@ -20,13 +21,12 @@ class Workspace(NamedTuple):
     k4: np.ndarray
     x_tmp: np.ndarray
     x_prev: np.ndarray  # last finite state, for recovery on divergence
-    q_work: np.ndarray
-    a_work: np.ndarray
-    b_work: np.ndarray
+    force_work: np.ndarray  # see server.core.eom.scratch
 
 
-def workspace(n_states: int, n_rows: int) -> Workspace:
-    return Workspace(*(np.zeros(n_states) for _ in range(6)), *(np.zeros(n_rows) for _ in range(3)))
+def workspace(n_modes: int, n_controls: int) -> Workspace:
+    n = n_states(n_modes)
+    return Workspace(*(np.zeros(n) for _ in range(6)), scratch(n_modes, n_controls))
 
 
 @kernel
@@ -34,16 +34,16 @@ def rk4_step(x, u, dt, p, ws):
     """Advance x in place by one RK4 step of dt seconds with controls u held."""
     n = x.shape[0]
     k1, k2, k3, k4, xt = ws.k1, ws.k2, ws.k3, ws.k4, ws.x_tmp
-    derivatives(x, u, p, k1, ws.q_work, ws.a_work, ws.b_work)
+    derivatives(x, u, p, k1, ws.force_work)
     for i in range(n):
         xt[i] = x[i] + 0.5 * dt * k1[i]
-    derivatives(xt, u, p, k2, ws.q_work, ws.a_work, ws.b_work)
+    derivatives(xt, u, p, k2, ws.force_work)
     for i in range(n):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    derivatives(xt, u, p, k3, ws.q_work, ws.a_work, ws.b_work)
+    derivatives(xt, u, p, k3, ws.force_work)
     for i in range(n):
         xt[i] = x[i] + dt * k3[i]
-    derivatives(xt, u, p, k4, ws.q_work, ws.a_work, ws.b_work)
+    derivatives(xt, u, p, k4, ws.force_work)
     sixth = dt / 6.0
     for i in range(n):
         x[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

@@ -1,0 +1,112 @@
+"""Flat-buffer entry points: the fast way to call the core from Python.
+
+Numba unboxes every array of a NamedTuple argument on each call (about
+0.2 us per array), which would dominate a single RK4 step called from
+Python.  So the Python-facing entry points take one flat float64 buffer for
+the parameters and one for the scratch space, and rebuild the readable
+NamedTuples inside compiled code as views (no copy, no allocation).
+
+Parameter buffer: [n_modes, n_controls, then every CoreParams field
+flattened in declaration order].
+"""
+
+import numpy as np
+
+from server.core import params as P
+from server.core import state as S
+from server.core.jit import kernel
+from server.core.eom import scratch_width
+from server.core.rk4 import Workspace, rk4_step, rk4_steps
+
+HEADER = 2
+
+
+def field_sizes(n_modes: int, n_controls: int) -> list[int]:
+    rows = P.N_RIGID_ROWS + n_modes
+    n_static = P.COL_SURFACE0 + (n_controls - 1) + n_modes
+    n_rate = P.RCOL_ETA_DOT0 + n_modes
+    return [P.N_SCALARS, 9, 9, n_modes, n_modes, n_modes, rows * n_static, rows * n_rate, rows, rows, n_modes]
+
+
+def flatten_params(p: P.CoreParams, n_controls: int) -> np.ndarray:
+    n_modes = p.mode_omega.shape[0]
+    parts = [np.array([n_modes, n_controls], dtype=float)] + [np.ravel(a) for a in p]
+    flat = np.concatenate(parts)
+    assert flat.size == HEADER + sum(field_sizes(n_modes, n_controls))
+    return flat
+
+
+@kernel
+def params_view(flat):
+    """The CoreParams NamedTuple as views into a flat buffer."""
+    n_modes = int(flat[0])
+    n_controls = int(flat[1])
+    rows = P.N_RIGID_ROWS + n_modes
+    n_static = P.COL_SURFACE0 + (n_controls - 1) + n_modes
+    n_rate = P.RCOL_ETA_DOT0 + n_modes
+    o = HEADER
+    scalars = flat[o : o + P.N_SCALARS]
+    o += P.N_SCALARS
+    inertia = flat[o : o + 9].reshape((3, 3))
+    o += 9
+    inertia_inv = flat[o : o + 9].reshape((3, 3))
+    o += 9
+    omega = flat[o : o + n_modes]
+    o += n_modes
+    zeta = flat[o : o + n_modes]
+    o += n_modes
+    mass = flat[o : o + n_modes]
+    o += n_modes
+    coef_static = flat[o : o + rows * n_static].reshape((rows, n_static))
+    o += rows * n_static
+    coef_rate = flat[o : o + rows * n_rate].reshape((rows, n_rate))
+    o += rows * n_rate
+    ref_length = flat[o : o + rows]
+    o += rows
+    rate_length = flat[o : o + rows]
+    o += rows
+    slopes = flat[o : o + n_modes]
+    return P.CoreParams(
+        scalars, inertia, inertia_inv, omega, zeta, mass, coef_static, coef_rate, ref_length, rate_length, slopes
+    )
+
+
+def workspace_buffer(n_modes: int, n_controls: int) -> np.ndarray:
+    return np.zeros(6 * S.n_states(n_modes) + 5 * scratch_width(n_modes, n_controls))
+
+
+@kernel
+def workspace_view(flat, n_states):
+    width = (flat.shape[0] - 6 * n_states) // 5
+    k1 = flat[0:n_states]
+    k2 = flat[n_states : 2 * n_states]
+    k3 = flat[2 * n_states : 3 * n_states]
+    k4 = flat[3 * n_states : 4 * n_states]
+    xt = flat[4 * n_states : 5 * n_states]
+    xp = flat[5 * n_states : 6 * n_states]
+    force = flat[6 * n_states : 6 * n_states + 5 * width].reshape((5, width))
+    return Workspace(k1, k2, k3, k4, xt, xp, force)
+
+
+@kernel
+def step(x, u, dt, flat_params, flat_ws):
+    """One RK4 step in place (controls u held)."""
+    rk4_step(x, u, dt, params_view(flat_params), workspace_view(flat_ws, x.shape[0]))
+
+
+@kernel
+def steps(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws):
+    """n actuator+RK4 steps in place; limits = [min..., max..., rate...]."""
+    nc = u_applied.shape[0]
+    return rk4_steps(
+        x,
+        u_applied,
+        u_command,
+        limits[0:nc],
+        limits[nc : 2 * nc],
+        limits[2 * nc : 3 * nc],
+        dt,
+        n,
+        params_view(flat_params),
+        workspace_view(flat_ws, x.shape[0]),
+    )
