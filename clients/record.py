@@ -29,7 +29,7 @@ import uuid
 from pathlib import Path
 
 from clients import rerun_log
-from server import protocol
+from clients.connection import add_connection_arguments
 
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 
@@ -37,27 +37,8 @@ DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 # ---------------------------------------------------------------- arguments
 
 
-def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
-    """The connection flags every client shares (the client library's, once it provides them)."""
-    try:
-        from clients import client as _client  # the shared client library, when present
-        adder = getattr(_client, "add_connection_arguments", None)
-    except ImportError:
-        adder = None
-    if adder is not None:
-        adder(parser)
-        return
-    g = parser.add_argument_group("server connection")
-    g.add_argument("--connect", action="append", metavar="ENDPOINT",
-                   help=f"zenoh endpoint of the server (default {protocol.DEFAULT_ENDPOINT}); repeatable")
-    g.add_argument("--zenoh-config", metavar="FILE", help="zenoh JSON5 configuration file")
-    g.add_argument("--prefix", default=protocol.DEFAULT_PREFIX, help="key prefix (default %(default)s)")
-    g.add_argument("--name", default=protocol.Keys().name, help="server name (default %(default)s)")
-    g.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the server (default %(default)s)")
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_connection_arguments(parser)
+    add_connection_arguments(parser)  # --connect, --zenoh-config, --prefix, --name, --timeout
     out = parser.add_argument_group("rerun output")
     out.add_argument("--out", "-o", metavar="FILE.rrd", help="write the recording to this file")
     out.add_argument("--spawn", action="store_true", help="spawn a native Rerun viewer and stream to it")
@@ -91,34 +72,12 @@ class _Inbox:
         self.dropped = 0
         self.ready = threading.Event()
 
-    def put(self, kind: str, payload: bytes) -> None:
+    def put(self, kind: str, msg: dict) -> None:
         if kind == "state" and len(self.items) >= self.max_states:
             self.dropped += 1
             return
-        self.items.append((kind, payload))
+        self.items.append((kind, msg))
         self.ready.set()
-
-
-def _open_session(args):
-    import zenoh
-
-    from server.zenoh_config import client_config
-
-    return zenoh.open(client_config(connect=args.connect, config_file=args.zenoh_config))
-
-
-def query_info(session, keys: protocol.Keys, timeout: float) -> dict | None:
-    """The server's `info` reply, or None if none answered within timeout."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        remaining = max(0.2, min(1.0, deadline - time.monotonic()))
-        for reply in session.get(keys.info, timeout=remaining):
-            if reply.ok is not None:
-                info = protocol.decode(reply.ok.payload.to_bytes())
-                if isinstance(info, dict):
-                    return info
-        time.sleep(0.1)
-    return None
 
 
 def _outline(args, info: dict | None):
@@ -135,6 +94,10 @@ def _outline(args, info: dict | None):
             return o
     vehicle = info.get("vehicle")
     vfile = info.get("vehicle_file") or (vehicle.get("file") if isinstance(vehicle, dict) else None)
+    if not vfile and isinstance(vehicle, str):  # the server names its vehicle: look in vehicles/
+        from server.vehicle import VEHICLES_DIR
+
+        vfile = Path(VEHICLES_DIR) / f"{vehicle}.yaml"
     if vfile and Path(vfile).is_file():
         try:
             return rerun_log.Outline.from_geometry(load_vehicle(vfile, info.get("variant")).geometry)
@@ -202,26 +165,28 @@ def run(args) -> int:
         print("flexflight record: give --out FILE.rrd, --spawn or --viewer-url", file=sys.stderr)
         return 2
 
-    keys = protocol.Keys(args.prefix, args.name)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    from clients.client import ClientError
+    from clients.connection import client_from_args
+
     try:
-        session = _open_session(args)
-    except Exception as e:  # noqa: BLE001 - bad endpoint/config file: one clear line
-        print(f"flexflight record: cannot open zenoh session: {e}", file=sys.stderr)
+        client = client_from_args(args)
+    except ClientError as e:
+        print(f"flexflight record: {e}", file=sys.stderr)
         return 1
     try:
-        info = query_info(session, keys, args.timeout)
-        if info is None:
-            where = ", ".join(args.connect or [protocol.DEFAULT_ENDPOINT])
-            print(f"flexflight record: no server answered on {keys.info} (via {where}) within {args.timeout:g} s",
-                  file=sys.stderr)
+        try:
+            info = client.info()
+        except ClientError as e:
+            print(f"flexflight record: {e}", file=sys.stderr)
             return 1
-        return _record(args, session, keys, info, say)
+        return _record(args, client, info, say)
     finally:
-        session.close()
+        client.close()
 
 
-def _record(args, session, keys, info, say) -> int:
+def _record(args, client, info, say) -> int:
+    keys = client.keys
     outline = _outline(args, info)
     n_modes = _n_modes(info)
     has_shapes = outline is not None and outline.mode_shapes_m is not None
@@ -231,8 +196,8 @@ def _record(args, session, keys, info, say) -> int:
                                    flush_timeout_s=1.0 if args.out else 0.0)
     logger.log_static({k: v for k, v in info.items() if isinstance(v, (str, int, float))})
     inbox = _Inbox(args.max_queue)
-    subs = [session.declare_subscriber(key, (lambda s, k=kind: inbox.put(k, s.payload.to_bytes())))
-            for kind, key in (("state", keys.state), ("diag", keys.diag), ("event", keys.event))]
+    streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
+               for kind, key in (("state", keys.state), ("diag", keys.diag), ("event", keys.event))]
     stop = _Stop()
     say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
         f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 20 Hz"
@@ -248,11 +213,7 @@ def _record(args, session, keys, info, say) -> int:
             inbox.ready.wait(0.01)
             inbox.ready.clear()
             while inbox.items and stop.reason is None:
-                kind, payload = inbox.items.popleft()
-                try:
-                    msg = protocol.decode(payload)
-                except ValueError:
-                    continue
+                kind, msg = inbox.items.popleft()
                 if not isinstance(msg, dict):
                     continue
                 if kind == "state":
@@ -266,8 +227,8 @@ def _record(args, session, keys, info, say) -> int:
                     logger.event_dict(msg)
             logger.poll()
     finally:
-        for s in subs:
-            s.undeclare()
+        for stream in streams:
+            stream.close()
         logger.close()
         rec.disconnect()  # writes the footer
         stop.restore()
