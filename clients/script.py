@@ -1,0 +1,306 @@
+"""`flexflight script FILE.yaml`: fly a scripted maneuver against a server.
+
+    flexflight script examples/maneuvers/elevator_doublet.yaml --out runs/doublet
+    flexflight script examples/maneuvers/elevator_sweep.yaml --compare-linear --bode runs/sweep_bode.png
+
+Lockstep maneuvers pause the server and advance it with ctl/step, one
+command period at a time (the command is sent first, and the step reply's
+cmd_id confirms it was applied); real-time ones send commands on the wall
+clock while the server runs.  Inputs are offsets from the trimmed controls,
+taken from the server's reset (or, with --no-reset, from the state at the
+start).  Every state message of the maneuver is kept: `--out P` writes P.csv
+and P.npz (one row per state message, every field flattened) and a summary is
+printed.  The server is left as found (running again if it was running), with
+the controls back at trim.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from clients import maneuvers as M
+from clients.connection import add_connection_arguments
+
+DEG = 180.0 / math.pi
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("maneuver", metavar="FILE.yaml", help="maneuver file (see examples/maneuvers/)")
+    add_connection_arguments(parser)
+    parser.add_argument("--out", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
+    parser.add_argument("--clock", choices=M.CLOCKS, help="override the file's clock (lockstep or realtime)")
+    parser.add_argument("--no-reset", action="store_true", help="start from the current state, not a reset to trim")
+    parser.add_argument("--compare-linear", action="store_true",
+                        help="run the same input through the trimmed linear model and report differences")
+    parser.add_argument("--bode", metavar="PNG", help="from a sweep: plot the estimated q_cockpit/elevator response")
+    parser.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+
+
+# ---------------------------------------------------------------- flying
+
+
+class Run:
+    """What one maneuver produced: the states, the commands sent, the trim."""
+
+    def __init__(self, maneuver: M.Maneuver, trim: dict[str, float], t0: float):
+        self.maneuver = maneuver
+        self.trim = trim
+        self.t0 = t0
+        self.states: list[dict] = []
+        self.cmd_tau: list[float] = []
+        self.cmd_values: list[dict[str, float]] = []
+        self.cmd_unconfirmed = 0
+        self.wall_s = 0.0
+        self.stopped: str | None = None
+
+    def command_at(self, tau: float) -> dict[str, float]:
+        return {k: float(v[0]) for k, v in self.maneuver.commands([tau], self.trim).items()}
+
+
+def _trim_controls(state: dict) -> dict[str, float]:
+    return {k: float(v) for k, v in state["controls"].items()}
+
+
+def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool = True, say=print) -> Run:
+    clock = clock or maneuver.clock
+    info = client.info()
+    dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
+    states = client.subscribe_state()
+    was_running = states.wait_latest(client.timeout_s)["status"] == "running"
+    if clock == "lockstep":
+        client.pause()
+    start_state = client.reset()["state"] if reset else states.wait_latest(client.timeout_s)
+    if start_state.get("status") == "diverged":
+        raise RuntimeError("server is diverged: reset it (or drop --no-reset)")
+    states.drain()
+    run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
+    run.states.append(start_state)
+    say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
+        f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}")
+    wall0 = time.monotonic()
+    try:
+        if clock == "lockstep":
+            _fly_lockstep(client, run, dt)
+        else:
+            _fly_realtime(client, run, states)
+    finally:
+        client.send_command(**run.trim)  # controls back to trim whatever happened
+        run.wall_s = time.monotonic() - wall0
+        _collect(run, states, run.states[-1]["seq"] if clock == "lockstep" else None)
+        if clock == "lockstep" and was_running:
+            client.resume()
+    return run
+
+
+def _fly_lockstep(client, run: Run, dt: float) -> None:
+    m = run.maneuver
+    per_cmd = max(1, round(1.0 / (m.command_rate_hz * dt)))
+    n_cmds = math.ceil(m.duration_s / (per_cmd * dt) - 1e-9)
+    for i in range(n_cmds):
+        tau = i * per_cmd * dt
+        cmd = run.command_at(tau)
+        cmd_id = client.send_command(**cmd)
+        run.cmd_tau.append(tau)
+        run.cmd_values.append(cmd)
+        reply = client.control("step", {"n": per_cmd})
+        state = reply["state"]
+        if state.get("cmd_id") != cmd_id:
+            run.cmd_unconfirmed += 1
+        run.states.append(state)  # the stream has it too; _collect dedups by seq
+        if state.get("status") == "diverged":
+            run.stopped = f"diverged at t={state['t']:.3f} s"
+            return
+
+
+def _fly_realtime(client, run: Run, states) -> None:
+    m = run.maneuver
+    period = 1.0 / m.command_rate_hz
+    next_wall = time.monotonic()
+    while True:
+        latest = states.latest
+        tau = float(latest["t"]) - run.t0
+        if tau >= m.duration_s:
+            return
+        if latest.get("status") == "diverged":
+            run.stopped = f"diverged at t={latest['t']:.3f} s"
+            return
+        cmd = run.command_at(tau + period / 2)  # centre of the hold interval
+        client.send_command(**cmd)
+        run.cmd_tau.append(tau)
+        run.cmd_values.append(cmd)
+        next_wall += period
+        delay = next_wall - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        else:
+            next_wall = time.monotonic()  # late: do not burst to catch up
+
+
+def _collect(run: Run, states, last_seq: int | None) -> None:
+    """Every streamed state of the maneuver window, in seq order, without duplicates.
+
+    Lockstep: wait (bounded) until the stream has caught up with the last step reply.
+    """
+    t_end = run.t0 + run.maneuver.duration_s + 1e-9
+    got = {s["seq"]: s for s in run.states}
+    stream_max = -1
+    deadline = time.monotonic() + (2.0 if last_seq is not None else 0.2)
+    while time.monotonic() < deadline and (last_seq is None or stream_max < last_seq):
+        for s in states.drain():
+            stream_max = max(stream_max, s["seq"])
+            if run.t0 <= s["t"] <= t_end:
+                got.setdefault(s["seq"], s)
+        time.sleep(0.01)
+    run.states = [got[k] for k in sorted(got) if got[k]["t"] <= t_end]
+
+
+# ---------------------------------------------------------------- output
+
+
+def flatten(state: dict, prefix: str = "") -> dict[str, object]:
+    """One state message as flat columns: 'pos_ned_m.0', 'sensors.q_cockpit_radps', ..."""
+    out: dict[str, object] = {}
+    for k, v in state.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        elif isinstance(v, list):
+            for i, x in enumerate(v):
+                out[f"{key}.{i}"] = x
+        else:
+            out[key] = v
+    return out
+
+
+def table(run: Run) -> dict[str, np.ndarray]:
+    """Columns of the run: tau, every state field, and the commanded input (zero-order hold)."""
+    rows = [flatten(s) for s in run.states]
+    names = list(rows[0]) if rows else []
+    cols: dict[str, np.ndarray] = {}
+    t = np.array([r["t"] for r in rows], float)
+    cols["tau"] = t - run.t0
+    for name in names:
+        vals = [r.get(name) for r in rows]
+        if name == "status":
+            cols[name] = np.array(vals, dtype=str)
+        elif name == "cmd_id":
+            cols[name] = np.array([-1 if v is None else v for v in vals], dtype=np.int64)
+        else:
+            cols[name] = np.array(vals, dtype=float)
+    if run.cmd_tau:
+        idx = np.searchsorted(np.array(run.cmd_tau), cols["tau"] - 1e-9, side="right") - 1
+        for wire in run.cmd_values[0]:
+            sent = np.array([c[wire] for c in run.cmd_values])
+            trim = run.trim.get(wire, 0.0)
+            cols[f"cmd.{wire}"] = np.where(idx >= 0, sent[np.clip(idx, 0, None)], trim)
+    return cols
+
+
+def write_outputs(cols: dict[str, np.ndarray], path: str | Path) -> tuple[Path, Path]:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    csv_path, npz_path = path.with_suffix(".csv"), path.with_suffix(".npz")
+    names = list(cols)
+    with open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for i in range(len(cols["tau"])):
+            w.writerow([_cell(cols[n][i]) for n in names])
+    np.savez(npz_path, **cols)
+    return csv_path, npz_path
+
+
+def _cell(v):
+    if isinstance(v, (np.floating, float)):
+        return repr(float(v))
+    return v.item() if isinstance(v, np.generic) else v
+
+
+SUMMARY = (  # (column, label, scale, unit)
+    ("alpha_rad", "alpha", DEG, "deg"),
+    ("euler_rad.1", "theta", DEG, "deg"),
+    ("omega_body_radps.1", "q", DEG, "deg/s"),
+    ("sensors.q_cockpit_radps", "q_cockpit", DEG, "deg/s"),
+    ("sensors.nz_g", "nz", 1.0, "g"),
+    ("airspeed_mps", "airspeed", 1.0, "m/s"),
+    ("altitude_m", "altitude", 1.0, "m"),
+    ("controls.elevator_rad", "elevator", DEG, "deg"),
+    ("controls.throttle", "throttle", 1.0, ""),
+)
+
+
+def summary(run: Run, cols: dict[str, np.ndarray]) -> str:
+    n = len(run.states)
+    seq = cols.get("seq", np.array([]))
+    missing = int(seq[-1] - seq[0] + 1 - n) if n else 0
+    sim = float(cols["tau"][-1]) if n else 0.0
+    lines = [f"{run.maneuver.name}: {n} states over {sim:.3f} s sim in {run.wall_s:.2f} s wall "
+             f"(x{sim / max(run.wall_s, 1e-9):.1f} real time), {len(run.cmd_tau)} commands"
+             f"{f', {run.cmd_unconfirmed} not confirmed by the step reply' if run.cmd_unconfirmed else ''}, "
+             f"missing seq {missing}, final status {run.states[-1]['status'] if n else '-'}"
+             + (f", STOPPED: {run.stopped}" if run.stopped else "")]
+    lines.append(f"  {'output':<10} {'start':>11} {'min':>11} {'max':>11} {'end':>11}  unit (change from start)")
+    for col, label, scale, unit in SUMMARY:
+        if col in cols and n:
+            v = cols[col] * scale
+            lines.append(f"  {label:<10} {v[0]:11.5g} {v.min():11.5g} {v.max():11.5g} {v[-1]:11.5g}  {unit}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from clients.client import ClientError
+    from clients.connection import client_from_args
+
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    try:
+        maneuver = M.load(args.maneuver)
+    except M.ManeuverError as e:
+        print(f"flexflight script: {e}", file=sys.stderr)
+        return 2
+    try:
+        client = client_from_args(args)
+    except ClientError as e:
+        print(f"flexflight script: {e}", file=sys.stderr)
+        return 1
+    stop = {"sig": None}
+    import signal
+
+    def on_signal(signum, frame):  # Ctrl-C/SIGTERM: stop flying, still write what was flown
+        stop["sig"] = signal.Signals(signum).name
+        raise KeyboardInterrupt
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        try:
+            result = fly(client, maneuver, clock=args.clock, reset=not args.no_reset, say=say)
+        except KeyboardInterrupt:
+            print(f"flexflight script: interrupted ({stop['sig'] or 'SIGINT'})", file=sys.stderr)
+            return 130
+        except ClientError as e:
+            print(f"flexflight script: {e}", file=sys.stderr)
+            return 1
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+        cols = table(result)
+        out = args.out or str(Path("runs") / Path(args.maneuver).stem)
+        csv_path, npz_path = write_outputs(cols, out)
+        print(summary(result, cols))
+        print(f"wrote {csv_path} and {npz_path} ({len(cols['tau'])} rows, {len(cols)} columns)")
+        if args.compare_linear or args.bode:
+            from clients import script_analysis
+
+            if args.compare_linear:
+                print(script_analysis.compare_linear_report(client, result, cols))
+            if args.bode:
+                print(script_analysis.bode_plot(client, result, cols, args.bode))
+        return 0 if result.stopped is None else 3
+    finally:
+        client.close()
