@@ -16,7 +16,8 @@ from server.core import params as P
 from server.core import state as S
 from server.core.jit import kernel
 from server.core.eom import scratch_width
-from server.core.rk4 import Workspace, rk4_step, rk4_steps
+from server.core.envelope import violation
+from server.core.rk4 import Workspace, actuate, rk4_step, rk4_steps
 
 HEADER = 2
 
@@ -110,3 +111,27 @@ def steps(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws):
         params_view(flat_params),
         workspace_view(flat_ws, x.shape[0]),
     )
+
+
+@kernel
+def steps_checked(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds):
+    """Like `steps`, but stops at the first state outside the envelope.
+
+    Returns (steps done, violation code).  On a violation x is left at the
+    last good state (the one before the offending step).
+    """
+    nc = u_applied.shape[0]
+    p = params_view(flat_params)
+    ws = workspace_view(flat_ws, x.shape[0])
+    n_states = x.shape[0]
+    for step in range(n):
+        for i in range(n_states):
+            ws.x_prev[i] = x[i]
+        actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
+        rk4_step(x, u_applied, dt, p, ws)
+        code = violation(x, env_bounds)
+        if code != 0:
+            for i in range(n_states):
+                x[i] = ws.x_prev[i]
+            return step, code
+    return n, 0

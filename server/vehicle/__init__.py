@@ -2,7 +2,7 @@
 
 from server.vehicle.loader import DEFAULT_VEHICLE_PATH, VEHICLES_DIR, VehicleError, available_variants, load_vehicle
 from server.vehicle.model import Control, Envelope, Geometry, Vehicle
-from server.vehicle.pack import control_limits, core_params
+from server.vehicle.pack import control_limits, core_params, envelope_bounds
 
 __all__ = [
     "DEFAULT_VEHICLE_PATH",
@@ -15,5 +15,6 @@ __all__ = [
     "available_variants",
     "control_limits",
     "core_params",
+    "envelope_bounds",
     "load_vehicle",
 ]

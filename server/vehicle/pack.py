@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from server.core import envelope as E
 from server.core import params as P
 from server.vehicle.model import Vehicle
 
@@ -47,3 +48,15 @@ def control_limits(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray
         np.array([c.max for c in vehicle.controls]),
         np.array([c.rate_limit for c in vehicle.controls]),
     )
+
+
+def envelope_bounds(vehicle: Vehicle) -> np.ndarray:
+    env = vehicle.envelope
+    b = np.zeros(E.N_ENV)
+    b[E.ENV_AIRSPEED_MIN], b[E.ENV_AIRSPEED_MAX] = env.airspeed_mps
+    b[E.ENV_ALTITUDE_MIN], b[E.ENV_ALTITUDE_MAX] = env.altitude_m
+    b[E.ENV_ALPHA_MIN], b[E.ENV_ALPHA_MAX] = env.alpha_rad
+    b[E.ENV_BETA_MIN], b[E.ENV_BETA_MAX] = env.beta_rad
+    b[E.ENV_BODY_RATE_MAX] = env.body_rate_max_radps
+    b[E.ENV_ETA_ABS_MAX] = env.eta_abs_max
+    return b

@@ -1,0 +1,146 @@
+"""One simulated airplane: state, controls and stepping, independent of any clock or I/O.
+
+The server's real-time loop, the benchmarks and the tests all drive this.
+It holds the flat buffers of the jitted core, so stepping allocates nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from server.analysis.trim import TrimResult, trim
+from server.core import envelope as E
+from server.core import eom, flat
+from server.core import state as S
+from server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
+
+
+class Simulation:
+    def __init__(self, vehicle: Vehicle, rate_hz: float = 1000.0, altitude_m: float | None = None,
+                 mach: float | None = None):
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate must be a positive number of Hz, got {rate_hz}")
+        self.vehicle = vehicle
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self.n_modes = vehicle.n_modes
+        self.control_names = vehicle.control_names
+        self.wire_names = tuple(c.wire_name for c in vehicle.controls)
+        self._params = core_params(vehicle)
+        self._flat_params = flat.flatten_params(self._params, len(vehicle.controls))
+        self._workspace = flat.workspace_buffer(self.n_modes, len(vehicle.controls))
+        lo, hi, rate = control_limits(vehicle)
+        self._limits = np.concatenate([lo, hi, rate])
+        self._env = envelope_bounds(vehicle)
+        self._out = np.zeros(S.N_OUTPUTS)
+        self._xdot = np.zeros(S.n_states(self.n_modes))
+        self._force_work = eom.scratch(self.n_modes, len(vehicle.controls))
+        self.trim_result: TrimResult = trim(vehicle, altitude_m, mach)
+        self.x = np.zeros(S.n_states(self.n_modes))
+        self.u_applied = np.zeros(len(vehicle.controls))
+        self.u_command = np.zeros(len(vehicle.controls))
+        self.reset()
+
+    # -- state ------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the trimmed initial condition; clears a divergence."""
+        self.x[:] = self.trim_result.x0
+        self.u_applied[:] = self.trim_result.u0
+        self.u_command[:] = self.trim_result.u0
+        self.t = 0.0
+        self.step_count = 0
+        self.diverged_reason: str | None = None
+
+    def retrim(self, altitude_m: float, mach: float) -> dict:
+        """Trim at a new condition and reset there (TrimError if impossible; nothing changes then)."""
+        self.trim_result = trim(self.vehicle, altitude_m, mach)
+        self.reset()
+        return self.trim_result.to_dict()
+
+    @property
+    def status_ok(self) -> bool:
+        return self.diverged_reason is None
+
+    # -- controls ---------------------------------------------------------
+    def set_command(self, values: dict[str, float]) -> None:
+        """Set commanded controls by wire name ('elevator_rad', 'throttle').
+
+        The actuator model (limits, rate limits) applies them step by step.
+        Unknown names raise KeyError; values must be finite.
+        """
+        for name, value in values.items():
+            i = self.wire_names.index(name) if name in self.wire_names else -1
+            if i < 0:
+                raise KeyError(f"unknown control {name!r}; known: {', '.join(self.wire_names)}")
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"control {name} must be finite, got {value}")
+            self.u_command[i] = value
+
+    def hold_trim_controls(self) -> None:
+        """Command the trim controls (the lost-pilot fallback)."""
+        self.u_command[:] = self.trim_result.u0
+
+    # -- stepping ---------------------------------------------------------
+    def step(self, n: int = 1) -> int:
+        """Advance up to n steps; returns the number done (fewer if the run diverged)."""
+        if self.diverged_reason is not None or n <= 0:
+            return 0
+        done, code = flat.steps_checked(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
+                                        self._flat_params, self._workspace, self._env)
+        self.step_count += done
+        self.t = self.step_count * self.dt  # no accumulated round-off from adding dt
+        if code != E.OK:
+            self.diverged_reason = E.VIOLATION_NAMES[code]
+        return done
+
+    # -- outputs ----------------------------------------------------------
+    def outputs(self) -> np.ndarray:
+        """Air data and sensors in the order of server.core.state.OUTPUTS."""
+        eom.outputs(self.x, self.u_applied, self._params, self._out, self._xdot, self._force_work)
+        return self._out
+
+    def snapshot(self) -> dict:
+        """JSON-able SI view of the current state (field names from state.py)."""
+        y = self.outputs()
+        snap: dict = {"t": self.t}
+        for name, sl, _, _ in S.state_groups(self.n_modes):
+            snap[name] = self.x[sl].tolist()
+        snap["alpha_rad"] = float(y[S.OUT_ALPHA])
+        snap["beta_rad"] = float(y[S.OUT_BETA])
+        snap["airspeed_mps"] = float(y[S.OUT_AIRSPEED])
+        snap["mach"] = float(y[S.OUT_MACH])
+        snap["altitude_m"] = float(y[S.OUT_ALT])
+        snap["sensors"] = {
+            "q_cockpit_radps": float(y[S.OUT_Q_COCKPIT]),
+            "nz_g": float(y[S.OUT_NZ]),
+            "alpha_dot_radps": float(y[S.OUT_ALPHA_DOT]),
+            "qbar_pa": float(y[S.OUT_QBAR]),
+            "thrust_n": float(y[S.OUT_THRUST]),
+        }
+        snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
+        return snap
+
+    def fields(self) -> list[dict]:
+        """Description of every snapshot field: name, unit, size."""
+        out = [{"name": "t", "unit": "s", "size": 1}]
+        for name, sl, comps, unit in S.state_groups(self.n_modes):
+            out.append({"name": name, "unit": unit, "size": sl.stop - sl.start, "components": list(comps)})
+        out += [
+            {"name": "alpha_rad", "unit": "rad", "size": 1},
+            {"name": "beta_rad", "unit": "rad", "size": 1},
+            {"name": "airspeed_mps", "unit": "m/s", "size": 1},
+            {"name": "mach", "unit": "1", "size": 1},
+            {"name": "altitude_m", "unit": "m", "size": 1},
+            {"name": "sensors.q_cockpit_radps", "unit": "rad/s", "size": 1},
+            {"name": "sensors.nz_g", "unit": "1", "size": 1},
+            {"name": "sensors.alpha_dot_radps", "unit": "rad/s", "size": 1},
+            {"name": "sensors.qbar_pa", "unit": "Pa", "size": 1},
+            {"name": "sensors.thrust_n", "unit": "N", "size": 1},
+        ]
+        for c in self.vehicle.controls:
+            out.append({"name": f"controls.{c.wire_name}", "unit": "rad" if c.kind == "surface" else "1",
+                        "size": 1, "min": c.min, "max": c.max, "rate_limit": c.rate_limit})
+        return out
