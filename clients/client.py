@@ -139,10 +139,7 @@ class Client:
         self.connect = list(connect) if connect else None
         self.timeout_s = timeout_s
         self.prefix = P.check_key_chunks(prefix, "prefix")
-        try:
-            self.session = zenoh.open(client_config(connect=self.connect, config_file=zenoh_config))
-        except zenoh.ZError as e:
-            raise ServerNotFound(f"cannot connect to {self._where()}: {e}") from None
+        self.session = self._open(client_config(connect=self.connect, config_file=zenoh_config), timeout_s)
         self._streams: list[Stream] = []
         self._id_lock = threading.Lock()
         self._last_id = 0
@@ -154,6 +151,20 @@ class Client:
             raise
 
     # ------------------------------------------------------------ connection
+    def _open(self, config: zenoh.Config, timeout_s: float) -> zenoh.Session:
+        """Open the session, retrying until timeout_s: the server may be starting."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                return zenoh.open(config)
+            except zenoh.ZError as e:
+                if time.monotonic() >= deadline:
+                    raise ServerNotFound(
+                        f"cannot connect to {self._where()} within {timeout_s:g} s ({str(e).split(' at ')[0]}): "
+                        "is `flexflight serve` running there? check --connect"
+                    ) from None
+            time.sleep(0.1)
+
     def _where(self) -> str:
         return ", ".join(self.connect or [P.DEFAULT_ENDPOINT])
 

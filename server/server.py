@@ -141,6 +141,8 @@ class SimServer:
             now = time.perf_counter()
             if now >= next_diag:
                 self._publish_diag()
+                if self.status != P.STATUS_RUNNING:
+                    self._publish_state()  # heartbeat: late joiners see a paused/frozen state too
                 next_diag = max(next_diag + DIAG_PERIOD_S, now)
             if self.status == P.STATUS_RUNNING:
                 sleep_s(min(self.pacer.seconds_to_next(), next_diag - now))
