@@ -246,7 +246,7 @@ def summary(run: Run, cols: dict[str, np.ndarray]) -> str:
              f"{f', {run.cmd_unconfirmed} not confirmed by the step reply' if run.cmd_unconfirmed else ''}, "
              f"missing seq {missing}, final status {run.states[-1]['status'] if n else '-'}"
              + (f", STOPPED: {run.stopped}" if run.stopped else "")]
-    lines.append(f"  {'output':<10} {'start':>11} {'min':>11} {'max':>11} {'end':>11}  unit (change from start)")
+    lines.append(f"  {'output':<10} {'start':>11} {'min':>11} {'max':>11} {'end':>11}  unit")
     for col, label, scale, unit in SUMMARY:
         if col in cols and n:
             v = cols[col] * scale

@@ -1,0 +1,164 @@
+"""Pilot inputs -> control commands: axis numbers, inversion, deadband, expo, authority.
+
+Pure functions, no pygame: the pilot station feeds raw axis values in
+[-1, 1] (pygame's convention) and gets command values back, so the mapping is
+tested with injected numbers.
+
+Conventions.  Pitch: a positive *pitch command* is "pull" (nose up), which is
+trailing-edge-up elevator, i.e. negative `elevator_rad` (the vehicle files'
+elevator is positive trailing edge down).  Most sticks report pull as +1 on
+axis 1, so the default is no inversion.  The elevator command is
+trim + authority * shaped input, clamped to the surface limits, so hands off
+means trim.  Throttle: most throttle levers report full power as -1, so the
+default maps -1 -> 1 and +1 -> 0 (``invert: true``); without inversion
+-1 -> 0 and +1 -> 1.
+
+YAML mapping file (every key optional):
+
+    elevator: {axis: 1, invert: false, deadband: 0.05, expo: 0.3, authority: 10 deg}
+    throttle: {axis: 2, invert: true, deadband: 0.0, expo: 0.0}
+    keyboard: {pitch_rate: 2.0, throttle_step: 0.05}
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import yaml
+
+from server.vehicle.units import UnitError, factor, split_quantity
+
+
+class MappingError(ValueError):
+    pass
+
+
+def deadband(x: float, width: float) -> float:
+    """Zero inside |x| < width, then rescaled so the output still reaches +-1."""
+    if width <= 0:
+        return x
+    if abs(x) <= width:
+        return 0.0
+    return math.copysign((abs(x) - width) / (1.0 - width), x)
+
+
+def expo(x: float, amount: float) -> float:
+    """Blend of linear and cubic: softer near centre, same end points (amount in [0, 1])."""
+    return (1.0 - amount) * x + amount * x**3
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+@dataclass(frozen=True)
+class AxisMap:
+    axis: int
+    invert: bool = False
+    deadband: float = 0.05
+    expo: float = 0.0
+
+    def shape(self, raw: float) -> float:
+        """Raw axis value -> shaped value in [-1, 1]."""
+        if not math.isfinite(raw):
+            return 0.0
+        x = clamp(raw, -1.0, 1.0)
+        x = -x if self.invert else x
+        return expo(deadband(x, self.deadband), self.expo)
+
+
+@dataclass(frozen=True)
+class Mapping:
+    elevator: AxisMap = field(default_factory=lambda: AxisMap(axis=1, deadband=0.05, expo=0.3))
+    throttle: AxisMap = field(default_factory=lambda: AxisMap(axis=2, invert=True, deadband=0.0))
+    authority_rad: float = math.radians(10.0)  # elevator travel for full stick, from trim
+    keyboard_pitch_rate: float = 2.0  # pitch command units per second while a key is held
+    keyboard_throttle_step: float = 0.05
+
+    def elevator_rad(self, pitch: float, trim_rad: float, limits: tuple[float, float]) -> float:
+        """Pitch command in [-1, 1] (+ pull) -> elevator angle (+ trailing edge down)."""
+        return clamp(trim_rad - self.authority_rad * pitch, *limits)
+
+    def from_axes(self, axes: list[float], trim_elevator_rad: float,
+                  elevator_limits: tuple[float, float] = (-math.pi, math.pi)) -> dict[str, float]:
+        """Joystick axes -> {'elevator_rad', 'throttle'}; an axis the stick lacks maps to neutral."""
+        def axis(n):
+            return axes[n] if 0 <= n < len(axes) else 0.0
+
+        pitch = self.elevator.shape(axis(self.elevator.axis))
+        thr = self.throttle.shape(axis(self.throttle.axis))
+        out = {"elevator_rad": self.elevator_rad(pitch, trim_elevator_rad, elevator_limits)}
+        if 0 <= self.throttle.axis < len(axes):
+            out["throttle"] = clamp(0.5 * (thr + 1.0), 0.0, 1.0)
+        return out
+
+
+def _angle(value, where: str) -> float:
+    if not isinstance(value, str):
+        raise MappingError(f"{where}: needs an explicit angle unit ('10 deg'), got {value!r}")
+    try:
+        v, unit = split_quantity(value)
+        return v * factor(unit, "angle")
+    except (UnitError, ValueError) as e:
+        raise MappingError(f"{where}: {e}") from None
+
+
+def _axis_map(d: dict, base: AxisMap, where: str) -> AxisMap:
+    unknown = set(d) - {"axis", "invert", "deadband", "expo", "authority"}
+    if unknown:
+        raise MappingError(f"{where}: unknown keys {sorted(unknown)}")
+    m = replace(base, **{k: d[k] for k in ("axis", "invert", "deadband", "expo") if k in d})
+    if not isinstance(m.axis, int) or m.axis < 0:
+        raise MappingError(f"{where}.axis: a joystick axis number >= 0, got {m.axis!r}")
+    if not 0.0 <= float(m.deadband) < 1.0:
+        raise MappingError(f"{where}.deadband: in [0, 1), got {m.deadband!r}")
+    if not 0.0 <= float(m.expo) <= 1.0:
+        raise MappingError(f"{where}.expo: in [0, 1], got {m.expo!r}")
+    return m
+
+
+def parse(data: dict | None, base: Mapping | None = None, where: str = "mapping") -> Mapping:
+    m = base or Mapping()
+    data = data or {}
+    unknown = set(data) - {"elevator", "throttle", "keyboard"}
+    if unknown:
+        raise MappingError(f"{where}: unknown keys {sorted(unknown)}")
+    elev = data.get("elevator") or {}
+    if "elevator" in data:
+        m = replace(m, elevator=_axis_map(elev, m.elevator, f"{where}.elevator"))
+    if "authority" in elev:
+        m = replace(m, authority_rad=_angle(elev["authority"], f"{where}.elevator.authority"))
+    if "throttle" in data:
+        m = replace(m, throttle=_axis_map(data["throttle"] or {}, m.throttle, f"{where}.throttle"))
+    kb = data.get("keyboard") or {}
+    if kb:
+        m = replace(m, keyboard_pitch_rate=float(kb.get("pitch_rate", m.keyboard_pitch_rate)),
+                    keyboard_throttle_step=float(kb.get("throttle_step", m.keyboard_throttle_step)))
+    return m
+
+
+def load(path: str | Path, base: Mapping | None = None) -> Mapping:
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise MappingError(f"cannot read mapping {path}: {e}") from None
+    return parse(data, base, str(path))
+
+
+class KeyboardPitch:
+    """Keyboard fallback: held keys move the pitch command at a rate; released, it springs back to 0."""
+
+    def __init__(self, rate: float):
+        self.rate = rate
+        self.value = 0.0
+
+    def update(self, up: bool, down: bool, dt: float) -> float:
+        """up = pull (nose up). Returns the pitch command in [-1, 1]."""
+        if up != down:
+            self.value = clamp(self.value + (self.rate * dt if up else -self.rate * dt), -1.0, 1.0)
+        else:  # spring-centred: back to neutral at the same rate
+            step = self.rate * dt
+            self.value = 0.0 if abs(self.value) <= step else self.value - math.copysign(step, self.value)
+        return self.value
