@@ -253,7 +253,7 @@ class Client:
         """
         values = dict(controls)
         if elevator_rad is not None:
-            values["elevator_rad"] = elevator_rad
+            values[P.ELEVATOR] = elevator_rad
         if throttle is not None:
             values[P.THROTTLE] = throttle
         if cmd_id is True:

@@ -268,6 +268,7 @@ def decode(payload: bytes | str) -> Any:
 # ---------------------------------------------------------------- commands
 # `P/cmd` payload: {"id": int?, "<surface>_rad": float?, "throttle": float?}.
 CMD_ID = "id"
+ELEVATOR = "elevator_rad"  # the baseline vehicle's surface; others follow "<name>_rad"
 THROTTLE = "throttle"
 MAX_CMD_BYTES = 4096  # checked before parsing: a command is a few dozen bytes
 MAX_CMD_ID = 2**53 - 1  # exact in every JSON implementation (JavaScript too)
@@ -310,13 +311,6 @@ REJECT_REASONS = (
 )
 
 
-def control_wire_name(name: str, kind: str) -> str:
-    """Wire name of a vehicle control: surfaces in rad, throttle as a fraction."""
-    if kind == "throttle":
-        return THROTTLE if name == "throttle" else name
-    return f"{name}_rad"
-
-
 @dataclass(frozen=True)
 class CommandSpec:
     """Which command fields a server accepts and their admissible ranges."""
@@ -325,10 +319,13 @@ class CommandSpec:
 
     @classmethod
     def from_controls(cls, controls: Iterable[tuple[str, str]]) -> "CommandSpec":
-        """From (name, kind) pairs; kind 'surface' or 'throttle'."""
+        """From (wire name, kind) pairs, kind 'surface' or 'throttle'.
+
+        Wire names are the vehicle's (`Control.wire_name`: "<surface>_rad",
+        "throttle"); vehicle limits are not checked here but clamp in the sim.
+        """
         ranges = {}
-        for name, kind in controls:
-            wire = control_wire_name(name, kind)
+        for wire, kind in controls:
             ranges[wire] = (0.0, 1.0) if kind == "throttle" else (-SURFACE_LIMIT_RAD, SURFACE_LIMIT_RAD)
         return cls(ranges)
 

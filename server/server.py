@@ -55,7 +55,7 @@ class SimServer:
         self.log = log
         self.rate_hz = 1.0 / sim.dt
         self.pacer = Pacer(sim.dt, clock, self.speed, max_catchup_s)
-        self.spec = P.CommandSpec.from_controls((c.name, c.kind) for c in sim.vehicle.controls)
+        self.spec = P.CommandSpec.from_controls((c.wire_name, c.kind) for c in sim.vehicle.controls)
 
         self.status = P.STATUS_RUNNING
         self.stop_reason: str | None = None
@@ -405,7 +405,7 @@ class SimServer:
             controls=[
                 {
                     "name": c.name,
-                    "wire": P.control_wire_name(c.name, c.kind),
+                    "wire": c.wire_name,
                     "kind": c.kind,
                     "min": c.min,
                     "max": c.max,

@@ -7,7 +7,7 @@ import pytest
 
 from server import protocol as P
 
-SPEC = P.CommandSpec.from_controls([("elevator", "surface"), ("throttle", "throttle")])
+SPEC = P.CommandSpec.from_controls([("elevator_rad", "surface"), ("throttle", "throttle")])
 
 
 def accept(payload, last_id=None):
