@@ -77,6 +77,8 @@ class Section:
 
     def text(self, name: str, default: Any = ...) -> str:
         value = self.raw(name, default)
+        if name not in self.data:
+            return value
         if not isinstance(value, str):
             self.fail(name, f"expected text, got {value!r}")
         return value
