@@ -389,7 +389,12 @@ def blueprint(n_modes: int, exaggeration: float, has_shapes: bool, with_3d: bool
         ]
     if n_modes:
         left.append(rrb.BarChartView(name="Modal deflections η (now)", origin="modes/deflection"))
-    left.append(rrb.TextLogView(name="Events", origin="events"))
+    left.append(rrb.Tabs(
+        rrb.TextLogView(name="Events", origin="events"),
+        rrb.TimeSeriesView(name="Server loop rate [Hz]", origin="/",
+                           contents=["diag/achieved_rate_hz", "diag/rate_hz"]),
+        rrb.TimeSeriesView(name="Server step work [us]", origin="diag/work_us"),
+    ))
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(*left), rrb.Grid(*series, grid_columns=2), column_shares=[2, 3]),
         rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"),

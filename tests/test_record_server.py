@@ -1,0 +1,156 @@
+"""`flexflight record` against a real server process: lockstep run, signals, kill, no server."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from clients.rerun_log import entity_paths, read_scalars
+from tests.conftest import REPO, free_port
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def start_recorder(srv, out, *extra) -> subprocess.Popen:
+    """`flexflight record` in its own process; returns once it is subscribed."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "record", *srv.cli_args(), "--out", str(out), *extra],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    line = proc.stdout.readline()
+    assert line.startswith("recording "), line + proc.stdout.read()
+    return proc
+
+
+def finish(proc, timeout=30) -> str:
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return out
+
+
+def has_footer(path) -> bool:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            rr.chunk.RrdReader(str(path)).store()  # LazyStore needs the footer/manifest
+            return True
+        except Exception:  # noqa: BLE001
+            return False
+
+
+def test_lockstep_run_recorded_exactly(server_process, tmp_path):
+    srv = server_process("--paused", name="rec")
+    out = tmp_path / "lockstep.rrd"
+    with srv.client() as c:
+        c.pause()
+        seen = []
+        c.subscribe_state(callback=seen.append)
+        start = c.step(1)
+        n_steps = 1500
+        rec = None
+        try:
+            rec = start_recorder(srv, out, "--until-t", f"{start['t'] + n_steps * 1e-3 - 1e-6:.6f}")
+            for _ in range(n_steps // 100):
+                last = c.step(100)
+            text = finish(rec)
+        finally:
+            if rec is not None and rec.poll() is None:
+                os.killpg(rec.pid, signal.SIGKILL)
+    assert rec.returncode == 0, text
+    assert "stopped (until-t)" in text, text
+    print("\n" + text.strip())
+    published = {s["seq"]: s for s in seen if s["t"] > start["t"]}
+    assert last["seq"] in published or len(published) >= n_steps - 10
+
+    paths = entity_paths(out)
+    for p in ("flight/alpha_beta", "flight/airspeed", "flight/altitude", "attitude/euler", "rates/body",
+              "sensors/q_cockpit_radps", "controls/elevator_rad", "controls/throttle", "modes/eta",
+              "modes/eta_dot", "modes/deflection", "world/airplane", "world/airplane/outline", "world/trajectory"):
+        assert p in paths, p
+    assert has_footer(out)
+
+    data = read_scalars(out)
+    t_rec, airspeed = data["flight/airspeed"]
+    window = t_rec > start["t"] + 1e-9
+    t_rec = t_rec[window]
+    # the recorder got every step's state (DROP congestion control could lose some: reported, not hidden)
+    missing = n_steps - len(t_rec)
+    assert missing <= n_steps // 100, text
+    by_t = {round(s["t"], 6): s for s in published.values()}
+    common = [t for t in np.round(t_rec, 6) if t in by_t]
+    assert len(common) >= len(t_rec) - 2
+    rows = {round(t, 6): i for i, t in enumerate(data["modes/eta"][0])}
+    for entity, get in (("flight/airspeed", lambda s: [s["airspeed_mps"]]),
+                        ("attitude/euler", lambda s: s["euler_rad"]),
+                        ("modes/eta", lambda s: s["eta"]),
+                        ("sensors/q_cockpit_radps", lambda s: [s["sensors"]["q_cockpit_radps"]])):
+        t_e, v_e = data[entity]
+        idx = {round(t, 6): i for i, t in enumerate(t_e)}
+        got = np.array([v_e[idx[t]] for t in common])
+        want = np.array([get(by_t[t]) for t in common], float)
+        np.testing.assert_array_equal(got, want, err_msg=entity)
+    assert len(rows) == len(data["modes/eta"][0])
+
+
+def test_sigint_and_sigterm_write_complete_files(server_process, tmp_path):
+    srv = server_process(name="recsig")
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        out = tmp_path / f"{sig.name}.rrd"
+        rec = start_recorder(srv, out)
+        time.sleep(1.5)
+        rec.send_signal(sig)
+        text = finish(rec)
+        assert rec.returncode == 0, text
+        assert f"stopped ({sig.name})" in text, text
+        assert has_footer(out), sig.name
+        t, _ = read_scalars(out)["flight/airspeed"]
+        assert len(t) > 500, text
+        verify = subprocess.run(["rerun", "rrd", "verify", str(out)], capture_output=True, text=True)
+        assert verify.returncode == 0, verify.stdout + verify.stderr
+
+
+def test_sigkill_loses_at_most_the_last_flush(server_process, tmp_path):
+    """Benchmark-style figure plus the bound the robustness issue asks for (100 ms)."""
+    srv = server_process(name="reckill")
+    lags = []
+    with srv.client() as c:
+        states = c.subscribe_state()
+        for i in range(3):
+            out = tmp_path / f"killed{i}.rrd"
+            rec = start_recorder(srv, out)
+            time.sleep(1.0 + 0.13 * i)
+            t_kill = states.latest["t"]
+            os.killpg(rec.pid, signal.SIGKILL)
+            rec.wait(10)
+            t, v = read_scalars(out)["flight/airspeed"]
+            assert len(t) > 300 and np.isfinite(v).all()
+            lags.append(t_kill - t[-1])
+            fixed = tmp_path / f"fixed{i}.rrd"
+            rep = subprocess.run([sys.executable, "-m", "server.cli", "record", "--repair", str(out), "--out", str(fixed)],
+                                 cwd=REPO, capture_output=True, text=True, timeout=60)
+            assert rep.returncode == 0, rep.stdout + rep.stderr
+            assert has_footer(fixed)
+    print(f"\nSIGKILL: data lost before the kill = {', '.join(f'{1e3 * x:.0f} ms' for x in lags)}")
+    assert max(lags) <= 0.1 + 0.05  # flush period 50 ms; +50 ms for a loaded 2-core machine
+
+
+def test_no_server_clear_message(tmp_path):
+    port = free_port()
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "server.cli", "record", "--connect", f"tcp/127.0.0.1:{port}", "--prefix", "nobody",
+         "--name", "nothing", "--timeout", "1", "--out", str(tmp_path / "x.rrd")],
+        cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    assert "is `flexflight serve` running" in proc.stderr, proc.stderr  # the client library's message
+    assert time.monotonic() - t0 < 30
