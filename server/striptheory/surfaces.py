@@ -1,0 +1,578 @@
+"""The strip-theory source file (`flexflight-strip-source/1`): schema and checks.
+
+A source describes an airplane as the paper's strip theory sees it
+(Waszak & Schmidt 1988, Eqs. 42-54, Fig. 2): lifting surfaces cut into
+spanwise stations carrying section properties and mass, point masses, and
+the in vacuo free-vibration modes sampled at the same stations.  See
+docs/striptheory.md for every key.  Positions are in a datum frame parallel
+to body axes (x forward, y right, z down, any origin): the builder moves the
+origin to the centre of mass it computes (Eq. 13).
+
+Everything is converted to SI here; every problem raises one `SourceError`
+naming the file, the key (surface / station array / mode) and the problem.
+Station rules: strictly increasing, inside the surface's span, last station
+at the tip, every array as long as the stations, control-surface edges on
+stations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from server.vehicle import units
+
+FORMAT = "flexflight-strip-source/1"
+
+# Dimensions the vehicle format does not need: mass per span, inertia per span.
+EXTRA_UNITS: dict[str, tuple[str, float]] = {
+    "kg/m": ("linear_density", 1.0),
+    "lbm/ft": ("linear_density", 0.45359237 / units.FT),
+    "slug/ft": ("linear_density", units.SLUG / units.FT),
+    "kg*m": ("inertia_per_length", 1.0),
+    "kg*m^2/m": ("inertia_per_length", 1.0),
+}
+SYMMETRIES = ("symmetric", "antisymmetric")
+ORIENTATIONS = ("horizontal", "vertical")
+TIP_TOL = 1e-9  # m: "the last station is at the tip"
+
+
+class SourceError(ValueError):
+    """A strip-theory source is unusable: file, key and problem, one line."""
+
+    def __init__(self, file: Path | str, key: str, problem: str):
+        self.file, self.key, self.problem = str(file), key, problem
+        super().__init__(f"{file}: {key or '(top level)'}: {problem}")
+
+
+def _factor(unit: str, dimension: str) -> float:
+    if unit in EXTRA_UNITS:
+        found, scale = EXTRA_UNITS[unit]
+        if found != dimension:
+            raise units.UnitError(f"unit {unit!r} measures {found}, expected {dimension}")
+        return scale
+    if dimension in ("linear_density", "inertia_per_length"):
+        known = [u for u, (d, _) in EXTRA_UNITS.items() if d == dimension]
+        raise units.UnitError(f"unknown unit {unit!r}; for {dimension} use one of: {', '.join(known)}")
+    return units.factor(unit, dimension)
+
+
+class Node:
+    """A mapping of the source being read; knows its key path; rejects unknown keys."""
+
+    def __init__(self, file: Path, data: Any, key: str = ""):
+        self.file, self.key = file, key
+        if not isinstance(data, dict):
+            raise SourceError(file, key, f"expected a mapping, got {type(data).__name__}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def path(self, name: str) -> str:
+        return f"{self.key}.{name}" if self.key and name else (self.key or name)
+
+    def fail(self, name: str, problem: str):
+        raise SourceError(self.file, self.path(name), problem)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default: Any = ...) -> Any:
+        if name not in self.data:
+            if default is ...:
+                self.fail(name, "missing key")
+            return default
+        self.used.add(name)
+        return self.data[name]
+
+    def node(self, name: str, default: Any = ...) -> "Node | None":
+        value = self.raw(name, default)
+        if value is None:
+            return None
+        return Node(self.file, value, self.path(name))
+
+    def text(self, name: str, default: Any = ..., choices: tuple[str, ...] | None = None) -> str:
+        value = self.raw(name, default)
+        if value is None and default is None:
+            return None
+        if not isinstance(value, str):
+            self.fail(name, f"expected text, got {value!r}")
+        if choices and value not in choices:
+            self.fail(name, f"expected one of {', '.join(choices)}, got {value!r}")
+        return value
+
+    def boolean(self, name: str, default: Any = ...) -> bool:
+        value = self.raw(name, default)
+        if not isinstance(value, bool):
+            self.fail(name, f"expected true or false, got {value!r}")
+        return value
+
+    def number(self, name: str, default: Any = ..., positive: bool = False, nonneg: bool = False) -> float:
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(name, f"expected a plain number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            self.fail(name, "must be a finite number")
+        if positive and value <= 0.0:
+            self.fail(name, f"must be positive, got {value}")
+        if nonneg and value < 0.0:
+            self.fail(name, f"must be >= 0, got {value}")
+        return value
+
+    def quantity(self, name: str, dimension: str, shape: tuple | None = None, default: Any = ...,
+                 positive: bool = False, nonneg: bool = False, broadcast: bool = False):
+        """A value with its unit in SI: a float, or an array of `shape`.
+
+        broadcast: a scalar is accepted for an array and repeated.
+        """
+        value = self.raw(name, default)
+        if default is not ... and value is default:
+            return default
+        if dimension == "dimensionless" and not isinstance(value, (str, dict)):
+            magnitude, unit = value, "1"
+        elif isinstance(value, str):
+            try:
+                magnitude, unit = units.split_quantity(value)
+            except ValueError as exc:
+                self.fail(name, str(exc))
+        elif isinstance(value, dict):
+            if set(value) != {"value", "unit"}:
+                self.fail(name, f"expected {{value: ..., unit: ...}}, got keys {sorted(value)}")
+            magnitude, unit = value["value"], str(value["unit"])
+        else:
+            self.fail(name, f"missing unit: write 'VALUE UNIT' or {{value: [...], unit: ...}}, got {value!r}")
+        try:
+            scale = _factor(unit, dimension)
+        except units.UnitError as exc:
+            self.fail(name, str(exc))
+        try:
+            array = np.array(magnitude, dtype=float)
+        except (TypeError, ValueError):
+            self.fail(name, f"expected numbers, got {magnitude!r}")
+        want = () if shape is None else tuple(shape)
+        if broadcast and array.shape == () and want != ():
+            array = np.full(want, float(array))
+        if array.shape != want:
+            got = "a scalar" if array.shape == () else f"{array.shape[0] if array.ndim == 1 else array.shape} values"
+            exp = "a scalar" if want == () else (f"{want[0]} values (one per station)" if len(want) == 1 else str(want))
+            self.fail(name, f"wrong length: expected {exp}, got {got}")
+        if not np.all(np.isfinite(array)):
+            self.fail(name, "values must be finite numbers")
+        array = array * scale
+        if positive and np.any(array <= 0.0):
+            self.fail(name, f"must be positive, got {magnitude}")
+        if nonneg and np.any(array < 0.0):
+            self.fail(name, f"must be >= 0, got {magnitude}")
+        return float(array) if shape is None else array
+
+    def finish(self):
+        unknown = sorted(set(map(str, self.data)) - self.used)
+        if unknown:
+            self.fail(unknown[0], f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})")
+
+
+@dataclass(frozen=True)
+class SurfaceControl:
+    """A control surface on one lifting surface: Table 2's C_l_delta and e_delta."""
+
+    name: str
+    symmetry: str  # symmetric: both sides trailing edge down; antisymmetric: right side TE down
+    lo: float  # span coordinate of its inboard edge (a station), m
+    hi: float  # outboard edge (a station), m
+    cl_delta: np.ndarray  # per station, 1/rad, zero outside [lo, hi]
+    e_delta: np.ndarray  # per station, m: centre of the flap lift aft of the elastic axis
+
+
+@dataclass(frozen=True)
+class Surface:
+    """One lifting surface, stations along its span coordinate s (m, from its root)."""
+
+    name: str
+    orientation: str  # horizontal (lift along -z) or vertical (lift along +y)
+    mirror: bool  # horizontal only: stations on the right half, left half is the mirror image
+    span: float  # tip to tip (mirrored / full horizontal) or root to tip (vertical), m
+    root_y: float  # datum position of s = 0, m
+    root_z: float
+    s: np.ndarray
+    chord: np.ndarray
+    x_le: np.ndarray  # leading edge, datum x
+    x_ea: np.ndarray  # elastic axis (the paper's Delta x after the CG shift)
+    x_ac: np.ndarray  # aerodynamic centre; e = x_ac - x_ea (Fig. 2)
+    cl_alpha: np.ndarray  # 1/rad
+    cl_0: np.ndarray
+    incidence: np.ndarray  # rad
+    cm_ac: np.ndarray
+    mass_per_length: np.ndarray  # kg/m
+    x_mass: np.ndarray  # section centre of mass, datum x
+    pitch_inertia: np.ndarray  # kg m^2 / m about the section centre of mass
+    controls: tuple[SurfaceControl, ...]
+    downwash_gradient: float = 0.0  # d(epsilon)/d(alpha) of the flow reaching this surface
+    downwash_from: str | None = None  # the surface whose downwash it is (for the lag length)
+
+    @property
+    def e(self) -> np.ndarray:
+        return self.x_ac - self.x_ea
+
+
+@dataclass(frozen=True)
+class PointMass:
+    name: str
+    mass: float  # kg
+    position: np.ndarray  # datum, m
+    inertia: np.ndarray  # (3, 3) tensor about its own centre of mass, kg m^2
+
+
+@dataclass(frozen=True)
+class Mode:
+    """An in vacuo free-vibration mode (Eq. 18) sampled at the stations.
+
+    bending: the paper's phi_b, displacement of the elastic axis along -n
+    (along +z, down, for a horizontal surface) per unit eta, m.
+    torsion: the paper's d(phi_b)/dx, the section's nose-up twist per unit eta, rad.
+    Surfaces / point masses not listed do not move in this mode.
+    """
+
+    name: str
+    symmetry: str | None
+    frequency: float  # rad/s
+    damping: float
+    generalized_mass: float  # kg m^2
+    bending: dict[str, np.ndarray]
+    torsion: dict[str, np.ndarray]
+    translation: dict[str, np.ndarray]  # point mass -> (3,) m, body axes
+    rotation: dict[str, np.ndarray]  # point mass -> (3,) rad about body x, y, z
+
+
+@dataclass(frozen=True)
+class Source:
+    path: Path
+    raw: dict
+    name: str
+    description: str
+    modes_source: str
+    reference_surface: str | None
+    reference: tuple[float, float, float] | None  # area, chord, span if given
+    surfaces: tuple[Surface, ...]
+    point_masses: tuple[PointMass, ...]
+    modes: tuple[Mode, ...]
+    cd0: float
+    induced_k: float | None  # C_D = cd0 + k C_L^2; None: from oswald efficiency
+    oswald: float | None
+    altitude_m: float
+    mach: float
+    cockpit_point_mass: str | None
+    mean_axes_tolerance: float
+    generalized_mass_tolerance: float
+    outline: tuple[tuple[str, str, np.ndarray], ...] = field(default=())  # (name, attached point mass, points)
+
+    def surface(self, name: str) -> Surface:
+        return next(s for s in self.surfaces if s.name == name)
+
+
+def read_yaml(path: Path) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SourceError(path, "", f"cannot read file: {exc.strerror or exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise SourceError(path, "", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise SourceError(path, "", "expected a mapping at the top level")
+    return data
+
+
+def load_source(path: Path | str, data: dict | None = None) -> Source:
+    """Read and validate a source file (or an already-parsed `data` mapping)."""
+    path = Path(path)
+    if data is None:
+        data = read_yaml(path)
+    top = Node(path, data)
+    fmt = top.text("format")
+    if fmt != FORMAT:
+        top.fail("format", f"unsupported format {fmt!r}, expected {FORMAT!r}")
+    name = top.text("name")
+    description = top.text("description", "")
+    modes_source = top.text("modes_source", "")
+
+    control_limits = top.node("controls")
+    surface_controls = {
+        str(k) for k, v in control_limits.data.items() if isinstance(v, dict) and v.get("kind") == "surface"
+    }
+    control_limits.used.update(map(str, control_limits.data))  # checked by the vehicle loader on output
+
+    surf_node = top.node("surfaces")
+    if not surf_node.data:
+        surf_node.fail("", "at least one lifting surface is needed")
+    surfaces = tuple(_surface(surf_node.node(str(n)), str(n)) for n in list(surf_node.data))
+    names = [s.name for s in surfaces]
+    for s in surfaces:
+        if s.downwash_from is not None and s.downwash_from not in names:
+            raise SourceError(path, f"surfaces.{s.name}.downwash.from",
+                              f"no surface {s.downwash_from!r} (surfaces: {', '.join(names)})")
+    defined = {c.name for s in surfaces for c in s.controls}
+    for c in sorted(defined - surface_controls):
+        raise SourceError(path, "controls", f"control {c!r} is used on a surface but has no "
+                                            f"'{c}: {{kind: surface, ...}}' entry with its limits")
+    for c in sorted(surface_controls - defined):
+        raise SourceError(path, f"controls.{c}", "a surface control that no lifting surface carries "
+                                                 "(give it under surfaces.<name>.controls)")
+
+    pm_node = top.node("point_masses", None)
+    point_masses = tuple(_point_mass(pm_node.node(str(n)), str(n)) for n in list(pm_node.data)) if pm_node else ()
+    pm_names = [p.name for p in point_masses]
+
+    mode_list = top.raw("modes", [])
+    if mode_list is None:
+        mode_list = []
+    if not isinstance(mode_list, list):
+        top.fail("modes", "expected a list of modes")
+    modes = tuple(_mode(Node(path, m, f"modes[{i}]"), surfaces, pm_names) for i, m in enumerate(mode_list))
+    mode_names = [m.name for m in modes]
+    if len(set(mode_names)) != len(mode_names):
+        top.fail("modes", f"mode names must be unique, got {mode_names}")
+
+    ref_surface = top.text("reference_surface", None)
+    if ref_surface is not None and ref_surface not in names:
+        top.fail("reference_surface", f"no surface {ref_surface!r} (surfaces: {', '.join(names)})")
+    ref = top.node("reference", None)
+    reference = None
+    if ref is not None:
+        reference = (ref.quantity("area", "area", positive=True), ref.quantity("chord", "length", positive=True),
+                     ref.quantity("span", "length", positive=True))
+        ref.finish()
+    if reference is None and ref_surface is None:
+        top.fail("reference_surface", "give 'reference_surface: NAME' (S, MAC and b from that surface) "
+                                      "or 'reference: {area, chord, span}'")
+
+    drag = top.node("drag")
+    cd0 = drag.number("cd0", nonneg=True)
+    k = drag.number("induced_factor", None, nonneg=True) if drag.has("induced_factor") else None
+    oswald = drag.number("oswald_efficiency", None, positive=True) if drag.has("oswald_efficiency") else None
+    if (k is None) == (oswald is None):
+        drag.fail("induced_factor", "give exactly one of 'induced_factor' (k in C_D = cd0 + k C_L^2) "
+                                    "or 'oswald_efficiency' (k = 1 / (pi e AR))")
+    drag.finish()
+
+    fc = top.node("flight_condition")
+    altitude = fc.quantity("altitude", "length")
+    mach = fc.number("mach", positive=True)
+    fc.finish()
+
+    cockpit = None
+    sensors = top.node("sensors", None)
+    if sensors is not None:
+        ck = sensors.node("cockpit")
+        cockpit = ck.text("point_mass")
+        if cockpit not in pm_names:
+            ck.fail("point_mass", f"no point mass {cockpit!r} (point masses: {', '.join(pm_names) or 'none'})")
+        ck.finish()
+        sensors.finish()
+
+    checks = top.node("checks", None)
+    tol_ma, tol_gm = 0.01, 0.05
+    if checks is not None:
+        tol_ma = checks.number("mean_axes_tolerance", tol_ma, positive=True)
+        tol_gm = checks.number("generalized_mass_tolerance", tol_gm, positive=True)
+        checks.finish()
+
+    outline = []
+    out_node = top.node("outline", None)
+    if out_node is not None:
+        for oname in list(out_node.data):
+            o = out_node.node(str(oname))
+            attached = o.text("attached_to")
+            if attached not in pm_names:
+                o.fail("attached_to", f"no point mass {attached!r} (point masses: {', '.join(pm_names) or 'none'})")
+            raw_pts = o.raw("points")
+            n_pts = len(raw_pts["value"]) if isinstance(raw_pts, dict) and isinstance(raw_pts.get("value"), list) else 0
+            if n_pts < 2:
+                o.fail("points", "expected {unit: m, value: [[x, y, z], ...]} with at least two points")
+            pts = o.quantity("points", "length", (n_pts, 3))
+            o.finish()
+            outline.append((str(oname), attached, pts))
+
+    for passthrough in ("propulsion", "envelope", "variants", "default_variant"):
+        top.raw(passthrough, None)
+    top.raw("propulsion")
+    top.finish()
+    return Source(
+        path=path, raw=data, name=name, description=description, modes_source=modes_source,
+        reference_surface=ref_surface, reference=reference, surfaces=surfaces, point_masses=point_masses,
+        modes=modes, cd0=cd0, induced_k=k, oswald=oswald, altitude_m=altitude, mach=mach,
+        cockpit_point_mass=cockpit, mean_axes_tolerance=tol_ma, generalized_mass_tolerance=tol_gm,
+        outline=tuple(outline),
+    )
+
+
+def _surface(node: Node, name: str) -> Surface:
+    orientation = node.text("orientation", choices=ORIENTATIONS)
+    mirror = node.boolean("mirror", orientation == "horizontal")
+    if orientation == "vertical" and mirror:
+        node.fail("mirror", "a vertical surface is a single fin: mirror must be false")
+    span = node.quantity("span", "length", positive=True)
+    root = node.quantity("root", "length", (2,), default=np.zeros(2))
+    st = node.node("stations")
+    raw_s = st.raw("s")
+    listed = raw_s.get("value") if isinstance(raw_s, dict) else None
+    if not isinstance(listed, list) or len(listed) < 2:
+        st.fail("s", "expected {unit: m, value: [s_root, ..., s_tip]} with at least two stations")
+    n = len(listed)
+    s = st.quantity("s", "length", (n,))
+    if np.any(np.diff(s) <= 0.0):
+        k = int(np.argmax(np.diff(s) <= 0.0))
+        st.fail("s", f"stations must be sorted, strictly increasing: s[{k}] = {s[k]:g} m, "
+                     f"s[{k + 1}] = {s[k + 1]:g} m")
+    lo_allowed = 0.0 if (mirror or orientation == "vertical") else -span / 2.0
+    hi_allowed = span / 2.0 if orientation == "horizontal" else span
+    outside = (s < lo_allowed - TIP_TOL) | (s > hi_allowed + TIP_TOL)
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        st.fail("s", f"station s[{k}] = {s[k]:g} m is outside the span [{lo_allowed:g}, {hi_allowed:g}] m")
+    if abs(s[-1] - hi_allowed) > TIP_TOL:
+        st.fail("s", f"the last station must be at the tip s = {hi_allowed:g} m, got {s[-1]:g} m "
+                     "(the strip integrals run over the stations)")
+    if not mirror and orientation == "horizontal" and abs(s[0] + hi_allowed) > TIP_TOL:
+        st.fail("s", f"an unmirrored horizontal surface runs tip to tip: the first station must be "
+                     f"s = {-hi_allowed:g} m, got {s[0]:g} m")
+
+    def arr(key, dim, default=..., **kw):
+        return st.quantity(key, dim, (n,), default=default, broadcast=True, **kw)
+
+    chord = arr("chord", "length", positive=True)
+    x_le = arr("x_le", "length")
+    x_ea = arr("x_ea", "length")
+    x_ac = arr("x_ac", "length", None)
+    if x_ac is None:
+        x_ac = x_le - 0.25 * chord  # quarter chord
+    for key, x in (("x_ea", x_ea), ("x_ac", x_ac)):
+        if np.any((x > x_le + 1e-12) | (x < x_le - chord - 1e-12)):
+            k = int(np.argmax((x > x_le + 1e-12) | (x < x_le - chord - 1e-12)))
+            st.fail(key, f"station {k}: {x[k]:g} m is off the chord [{x_le[k] - chord[k]:g}, {x_le[k]:g}] m")
+    cl_alpha = arr("cl_alpha", "per_angle", positive=True)
+    cl_0 = arr("cl_0", "dimensionless", np.zeros(n))
+    incidence = arr("incidence", "angle", np.zeros(n))
+    cm_ac = arr("cm_ac", "dimensionless", np.zeros(n))
+    mass = arr("mass_per_length", "linear_density", np.zeros(n), nonneg=True)
+    x_mass = arr("x_mass", "length", None)
+    if x_mass is None:
+        x_mass = x_ea.copy()
+    pitch_inertia = arr("pitch_inertia_per_length", "inertia_per_length", np.zeros(n), nonneg=True)
+    st.finish()
+
+    controls = []
+    cn = node.node("controls", None)
+    if cn is not None:
+        for cname in list(cn.data):
+            c = cn.node(str(cname))
+            sym = c.text("symmetry", "symmetric", choices=SYMMETRIES)
+            if sym == "antisymmetric" and not mirror:
+                c.fail("symmetry", "an antisymmetric control needs a mirrored surface")
+            lo, hi = c.quantity("span", "length", (2,))
+            if not lo < hi:
+                c.fail("span", f"expected [inboard, outboard] with inboard < outboard, got [{lo:g}, {hi:g}] m")
+            for edge in (lo, hi):
+                if not np.any(np.abs(s - edge) <= TIP_TOL):
+                    c.fail("span", f"edge {edge:g} m is not a station: put stations at both edges of a "
+                                   f"control surface (stations: {', '.join(f'{v:g}' for v in s)})")
+            inside = (s >= lo - TIP_TOL) & (s <= hi + TIP_TOL)
+            cld = np.where(inside, c.quantity("cl_delta", "per_angle", (n,), broadcast=True), 0.0)
+            ed = c.quantity("e_delta", "length", (n,), broadcast=True)
+            c.finish()
+            controls.append(SurfaceControl(str(cname), sym, float(lo), float(hi), cld, ed))
+
+    dw = node.node("downwash", None)
+    grad, dw_from = 0.0, None
+    if dw is not None:
+        if orientation != "horizontal":
+            dw.fail("", "downwash applies to horizontal surfaces")
+        grad = dw.number("gradient", nonneg=True)
+        if grad >= 1.0:
+            dw.fail("gradient", f"d(epsilon)/d(alpha) must be below 1, got {grad}")
+        dw_from = dw.text("from")
+        if dw_from == name:
+            dw.fail("from", "a surface cannot sit in its own downwash")
+        dw.finish()
+    node.finish()
+    return Surface(name=name, orientation=orientation, mirror=mirror, span=span,
+                   root_y=float(root[0]), root_z=float(root[1]), s=s, chord=chord, x_le=x_le, x_ea=x_ea,
+                   x_ac=x_ac, cl_alpha=cl_alpha, cl_0=cl_0, incidence=incidence, cm_ac=cm_ac,
+                   mass_per_length=mass, x_mass=x_mass, pitch_inertia=pitch_inertia,
+                   controls=tuple(controls), downwash_gradient=grad, downwash_from=dw_from)
+
+
+def _point_mass(node: Node, name: str) -> PointMass:
+    mass = node.quantity("mass", "mass", positive=True)
+    pos = node.quantity("position", "length", (3,))
+    ine = node.node("inertia", None)
+    tensor = np.zeros((3, 3))
+    if ine is not None:
+        ixx, iyy, izz = (ine.quantity(k, "inertia", default=0.0, nonneg=True) for k in ("Ixx", "Iyy", "Izz"))
+        ixy, ixz, iyz = (ine.quantity(k, "inertia", default=0.0) for k in ("Ixy", "Ixz", "Iyz"))
+        ine.finish()
+        tensor = np.array([[ixx, -ixy, -ixz], [-ixy, iyy, -iyz], [-ixz, -iyz, izz]])
+        if np.any(np.linalg.eigvalsh(tensor) < -1e-9 * max(1.0, np.abs(tensor).max())):
+            node.fail("inertia", "inertia tensor is not positive semi-definite")
+    node.finish()
+    return PointMass(name, mass, pos, tensor)
+
+
+def _mode(node: Node, surfaces: tuple[Surface, ...], pm_names: list[str]) -> Mode:
+    name = node.text("name")
+    node.key = f"{node.key} '{name}'"
+    sym = node.text("symmetry", None, choices=SYMMETRIES)
+    omega = node.quantity("frequency", "angular_rate", positive=True)
+    zeta = node.number("damping", nonneg=True)
+    gen_mass = node.quantity("generalized_mass", "inertia", positive=True)
+    bending, torsion = {}, {}
+    by_name = {s.name: s for s in surfaces}
+    sn = node.node("surfaces", None)
+    if sn is not None:
+        for sname in list(sn.data):
+            sname = str(sname)
+            if sname not in by_name:
+                sn.fail(sname, f"no surface {sname!r} (surfaces: {', '.join(by_name)})")
+            surf = by_name[sname]
+            d = sn.node(sname)
+            n = surf.s.size
+            b = d.quantity("bending", "length", (n,), default=np.zeros(n))
+            t = d.quantity("torsion", "angle", (n,), default=np.zeros(n))
+            d.finish()
+            if surf.mirror and sym is None:
+                node.fail("symmetry", f"give symmetry: symmetric or antisymmetric (surface {sname!r} is "
+                                      "mirrored from its right half)")
+            bending[sname], torsion[sname] = b, t
+    if sym == "antisymmetric":
+        # Mirrored with a sign flip: the shape must vanish on the plane of symmetry.
+        scale_b = max([np.abs(b).max() for b in bending.values()] + [1e-300])
+        scale_t = max([np.abs(t).max() for t in torsion.values()] + [1e-300])
+        for sname in bending:
+            surf = by_name[sname]
+            if not (surf.mirror and abs(surf.s[0]) <= TIP_TOL):
+                continue
+            b0, t0 = bending[sname][0], torsion[sname][0]
+            if abs(b0) > 1e-6 * scale_b or abs(t0) > 1e-6 * scale_t:
+                sn.fail(f"{sname}.{'bending' if abs(b0) > 1e-6 * scale_b else 'torsion'}",
+                        "an antisymmetric mode must vanish at the plane of symmetry (station s = 0), "
+                        f"got bending {b0:g} m, torsion {t0:g} rad")
+    translation, rotation = {}, {}
+    pn = node.node("point_masses", None)
+    if pn is not None:
+        for pname in list(pn.data):
+            pname = str(pname)
+            if pname not in pm_names:
+                pn.fail(pname, f"no point mass {pname!r} (point masses: {', '.join(pm_names) or 'none'})")
+            d = pn.node(pname)
+            translation[pname] = d.quantity("translation", "length", (3,), default=np.zeros(3))
+            rotation[pname] = d.quantity("rotation", "angle", (3,), default=np.zeros(3))
+            d.finish()
+    node.finish()
+    return Mode(name, sym, omega, zeta, gen_mass, bending, torsion, translation, rotation)
