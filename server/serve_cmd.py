@@ -12,6 +12,7 @@ a vehicle/zenoh set-up error.
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import sys
 import time
@@ -38,6 +39,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--altitude-m", type=float, help="initial trim altitude (default: the vehicle's)")
     parser.add_argument("--mach", type=float, help="initial trim Mach number (default: the vehicle's)")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
+    parser.add_argument(
+        "--warm-cache",
+        action="store_true",
+        help="compile and cache every numba kernel the server uses (trim, step, outputs), then exit; no zenoh",
+    )
     add_network_arguments(parser)
 
 
@@ -84,6 +90,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"flexflight serve: cannot start the simulation: {type(e).__name__}: {e}", file=sys.stderr)
         return 2
 
+    if args.warm_cache:
+        sim.step(10)
+        sim.snapshot()
+        sim.reset()
+        print(f"flexflight serve: numba cache warm ({time.perf_counter() - t_start:.1f} s)", file=sys.stderr)
+        return 0
+
     server = SimServer(
         sim,
         keys,
@@ -111,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         signal.setitimer(signal.ITIMER_REAL, args.duration)
     print(
         f"flexflight serve: {keys.base} ready in {time.perf_counter() - t_start:.2f} s "
-        f"(listen {', '.join(args.listen or ['config/default'])})",
+        f"(listen {', '.join(json.loads(zconfig.get_json('listen/endpoints')))})",
         file=sys.stderr,
         flush=True,
     )
