@@ -148,12 +148,12 @@ DESIGN = {
     "wing": {
         "half_span": 8.0, "root_chord": 1.2, "tip_chord": 0.6, "n_elements_half": 16,
         "x_ea": -0.45,  # straight elastic axis; 37.5 % of the root chord
-        "ea_fraction": 0.375, "ac_fraction": 0.25, "cg_fraction": 0.42,  # of the local chord, from the LE
+        "ea_fraction": 0.375, "cg_fraction": 0.40,  # of the local chord from the LE; AC at 1/4 chord
         "cl_alpha": 5.36,  # 1/rad: 2D 6.0 reduced by the lifting-line factor 1/(1 + a0/(pi AR e)), e = 0.9
         "cl_0": 0.35, "cm_ac": -0.08, "incidence_deg": 1.0,
         "mass_root": 9.0,  # kg/m, scales with chord
         "gyration_fraction": 0.25,  # section radius of gyration about its CG, of the chord
-        "ei_root": 5.5e5, "gj_root": 5.0e4,  # N m^2, scale with chord^3
+        "ei_root": 5.5e5, "gj_root": 3.0e5,  # N m^2, scale with chord^3
         "aileron": {"span": (5.0, 7.5), "cl_delta": 2.4, "e_delta_fraction": 0.075},
     },
     "htail": {
@@ -372,10 +372,10 @@ def source_mapping(design: dict = DESIGN) -> tuple[dict, AirplaneFE, list[FEMode
             "rudder": {"kind": "surface", "min": "-25 deg", "max": "25 deg", "rate_limit": "60 deg/s"},
             "throttle": {"kind": "throttle", "min": 0, "max": 1, "rate_limit": "0.5 1/s"},
         },
-        "propulsion": {"max_thrust": "900 N", "density_exponent": 0.8, "axis": [1.0, 0.0, 0.0],
+        "propulsion": {"max_thrust": "1200 N", "density_exponent": 0.8, "axis": [1.0, 0.0, 0.0],
                        "point": {"value": [0.0, 0.0, 0.0], "unit": "m"}},
         "flight_condition": {"altitude": "1000 m", "mach": 0.1},
-        "envelope": {"airspeed": {"min": "15 m/s", "max": "80 m/s"}, "altitude": {"min": "-100 m", "max": "6000 m"},
+        "envelope": {"airspeed": {"min": "15 m/s", "max": "70 m/s"}, "altitude": {"min": "-100 m", "max": "6000 m"},
                      "alpha": {"min": "-15 deg", "max": "20 deg"}, "beta": {"min": "-20 deg", "max": "20 deg"},
                      "body_rate_max": "3 rad/s", "eta_abs_max": 2.0},
         "sensors": {"cockpit": {"point_mass": "fuselage"}},
