@@ -57,11 +57,18 @@ class LinearModel:
         return LinearModel(self.A, B, self.C, D, self.state_names, self.input_names, self.output_names)
 
     def to_statespace(self):
-        """A python-control StateSpace with the names attached."""
+        """A python-control StateSpace with the names attached.
+
+        python-control reserves '.' in signal names, so 'omega_body_radps.q'
+        becomes 'omega_body_radps[q]' there.
+        """
         import control
 
-        return control.ss(self.A, self.B, self.C, self.D, states=list(self.state_names),
-                          inputs=list(self.input_names), outputs=list(self.output_names))
+        def labels(names):
+            return [n.replace(".", "[", 1) + "]" if "." in n else n for n in names]
+
+        return control.ss(self.A, self.B, self.C, self.D, states=labels(self.state_names),
+                          inputs=labels(self.input_names), outputs=labels(self.output_names))
 
     def poles(self) -> np.ndarray:
         return np.linalg.eigvals(self.A)
