@@ -87,7 +87,7 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     wall0 = time.monotonic()
     try:
         if clock == "lockstep":
-            _fly_lockstep(client, run, dt)
+            _fly_lockstep(client, run, dt, states)
         else:
             _fly_realtime(client, run, states)
     finally:
@@ -99,7 +99,14 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     return run
 
 
-def _fly_lockstep(client, run: Run, dt: float) -> None:
+def _wait_stream(states, seq: int, timeout_s: float = 0.5) -> None:
+    """Backpressure: let the state stream catch up with a step reply (the server drops, never queues)."""
+    deadline = time.monotonic() + timeout_s
+    while (states.latest is None or states.latest["seq"] < seq) and time.monotonic() < deadline:
+        time.sleep(0.0002)
+
+
+def _fly_lockstep(client, run: Run, dt: float, states) -> None:
     m = run.maneuver
     per_cmd = max(1, round(1.0 / (m.command_rate_hz * dt)))
     n_cmds = math.ceil(m.duration_s / (per_cmd * dt) - 1e-9)
@@ -114,6 +121,7 @@ def _fly_lockstep(client, run: Run, dt: float) -> None:
         if state.get("cmd_id") != cmd_id:
             run.cmd_unconfirmed += 1
         run.states.append(state)  # the stream has it too; _collect dedups by seq
+        _wait_stream(states, state["seq"])
         if state.get("status") == "diverged":
             run.stopped = f"diverged at t={state['t']:.3f} s"
             return

@@ -1,0 +1,87 @@
+"""`flexflight script` against a real server: lockstep and real-time maneuvers, CSV/NPZ outputs."""
+
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from clients import maneuvers as M
+from tests.conftest import REPO
+
+pytestmark = pytest.mark.timeout(180)
+DOUBLET = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
+
+
+def run_script(srv, maneuver, out, *extra, timeout=120):
+    return subprocess.run([sys.executable, "-m", "server.cli", "script", str(maneuver), *srv.cli_args(),
+                           "--out", str(out), *extra], cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def test_lockstep_doublet(server_process, tmp_path):
+    srv = server_process(name="script")
+    proc = run_script(srv, DOUBLET, tmp_path / "doublet")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    print("\n" + proc.stdout)
+    assert "elevator doublet:" in proc.stdout and "q_cockpit" in proc.stdout
+    d = np.load(tmp_path / "doublet.npz")
+    m = M.load(DOUBLET)
+    n = len(d["tau"])
+    assert d["tau"][0] == 0.0 and d["tau"][-1] == pytest.approx(m.duration_s, abs=1e-6)
+    assert n >= 0.97 * (m.duration_s * 1000 + 1)  # one row per 1 kHz state (DROP may lose a few)
+    for col in ("seq", "t", "pos_ned_m.2", "euler_rad.1", "omega_body_radps.1", "eta.0", "eta_dot.3", "alpha_rad",
+                "airspeed_mps", "altitude_m", "sensors.q_cockpit_radps", "sensors.nz_g", "controls.elevator_rad",
+                "controls.throttle", "cmd_id", "status", "cmd.elevator_rad"):
+        assert col in d, col
+    # commanded input = trim + doublet, zero-order hold at 100 Hz: the state at tau in (k, k+1]/100
+    # was flown with the command sent at k/100
+    trim = d["controls.elevator_rad"][0]
+    offs = d["cmd.elevator_rad"] - trim
+    want = m.offsets((np.ceil(d["tau"] * 100 - 1e-6) - 1) / 100)["elevator"]
+    np.testing.assert_allclose(offs[1:], want[1:], atol=1e-12)
+    # the surface follows within its rate limit and the airplane pitches up then down
+    assert np.max(d["controls.elevator_rad"] - trim) == pytest.approx(math.radians(1), abs=1e-6)
+    q = d["omega_body_radps.1"]
+    assert q.max() > math.radians(1) and q.min() < -math.radians(1)
+    assert np.isfinite(d["alpha_rad"]).all()
+    with open(tmp_path / "doublet.csv") as f:
+        rows = list(csv.reader(f))
+    assert len(rows) == n + 1 and rows[0] == list(d.keys())
+    assert float(rows[1 + n // 2][rows[0].index("t")]) == pytest.approx(d["t"][n // 2])
+    with srv.client() as c:  # the server runs again, controls back at trim
+        s = c.subscribe_state().get(5.0)
+        assert s["status"] == "running"
+        assert s["controls"]["elevator_rad"] == pytest.approx(trim, abs=1e-9)
+
+
+def test_realtime_maneuver(server_process, tmp_path):
+    srv = server_process(name="scriptrt")
+    f = tmp_path / "rt.yaml"
+    f.write_text("name: rt step\nclock: realtime\ncommand_rate: 50 Hz\nsegments:\n"
+                 "  - {type: step, channel: throttle, amplitude: 0.05, duration: 1 s}\n"
+                 "  - {type: step, channel: elevator, amplitude: -0.5 deg, duration: 0.5 s}\n")
+    proc = run_script(srv, f, tmp_path / "rt")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    d = np.load(tmp_path / "rt.npz")
+    assert d["tau"][-1] == pytest.approx(1.5, abs=0.01)
+    assert len(d["tau"]) > 1000
+    thr = d["controls.throttle"]
+    assert thr.max() == pytest.approx(thr[0] + 0.05, abs=1e-6)  # reached (rate limit 0.5/s: 0.1 s)
+
+
+def test_bad_file_and_no_server(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("segments:\n  - {type: step, channel: elevator, amplitude: 1, duration: 1 s}\n")
+    p = subprocess.run([sys.executable, "-m", "server.cli", "script", str(f)], cwd=REPO, capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 2 and "explicit unit" in p.stderr
+    from tests.conftest import free_port
+
+    p = subprocess.run([sys.executable, "-m", "server.cli", "script", str(DOUBLET), "--connect",
+                        f"tcp/127.0.0.1:{free_port()}", "--name", "x", "--timeout", "1"],
+                       cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "flexflight serve" in p.stderr, p.stderr
