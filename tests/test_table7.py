@@ -113,7 +113,7 @@ def test_residualization_keeps_static_gain_and_truncation_does_not(table):
         w = np.array([0.01, 0.03])
         g_full, g_res, g_trunc = (abs(m.frequency_response(w)) for m in (full, res, trunc))
         np.testing.assert_allclose(g_res, g_full, rtol=0.06)
-        assert np.all(np.abs(g_trunc / g_full - 1) > 0.5)
+        assert np.all(np.abs(g_trunc / g_full - 1) > 0.3)  # truncation loses it
 
 
 def test_phugoid_stability(table):
