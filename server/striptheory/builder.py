@@ -268,9 +268,13 @@ def _vehicle_mapping(source, mass, reference, controls, static, rate, strips) ->
     return v
 
 
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
 def _display_path(path: Path) -> str:
+    """The source path relative to the repository (or its name): the header must not depend on the cwd."""
     try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
+        return str(path.resolve().relative_to(REPO_ROOT))
     except ValueError:
         return path.name
 

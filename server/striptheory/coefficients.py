@@ -22,7 +22,8 @@ phi_j is the paper's bending phi_b (along -n, i.e. +z down for horizontal
 surfaces), theta_j its d(phi_b)/dx (nose-up twist).
 
 Section loads (Eq. 42): l = qbar c (Cl_0 + Cl_a alpha_s) at r_ac,
-l_delta = qbar c Cl_delta delta at r_cp, m_ac = qbar c^2 C_mac.
+l_delta = qbar c Cl_delta delta at r_cp (integrated over the control's own
+span, whose edges are stations), m_ac = qbar c^2 C_mac.
 
 Generalized forces, as linear functionals of the strip loads:
 
@@ -96,6 +97,7 @@ class Strips:
     lag: np.ndarray  # (K,) downwash lag length, m
     cl_delta: np.ndarray  # (J, K), signed by the control's symmetry and side
     e_delta: np.ndarray  # (J, K)
+    w_delta: np.ndarray  # (J, K) quadrature weights over each control's own span (its edges are stations)
     phi: np.ndarray  # (N, K) bending along -n, m per unit eta
     theta: np.ndarray  # (N, K) nose-up twist, rad per unit eta
     mass: np.ndarray  # (K,) kg/m
@@ -144,6 +146,7 @@ def build_strips(source: Source, origin: np.ndarray) -> Strips:
     cols: dict[str, list] = {k: [] for k in Strips.__dataclass_fields__}
     cl_delta_rows: list[list[np.ndarray]] = [[] for _ in controls]
     e_delta_rows: list[list[np.ndarray]] = [[] for _ in controls]
+    w_delta_rows: list[list[np.ndarray]] = [[] for _ in controls]
     phi_rows: list[list[np.ndarray]] = [[] for _ in range(n_modes)]
     theta_rows: list[list[np.ndarray]] = [[] for _ in range(n_modes)]
     mean_ac = {s.name: _mean_ac_x(s) for s in source.surfaces}
@@ -172,13 +175,15 @@ def build_strips(source: Source, origin: np.ndarray) -> Strips:
             cols["r_mass"].append(strip_positions(surf, side, surf.x_mass) - origin)
             cols["pitch_inertia"].append(surf.pitch_inertia)
             for j, cname in enumerate(controls):
-                cld, ed = np.zeros(m), np.zeros(m)
+                cld, ed, wd = np.zeros(m), np.zeros(m), np.zeros(m)
                 for c in surf.controls:
                     if c.name == cname:
                         sign = -1.0 if (side < 0 and c.symmetry == "antisymmetric") else 1.0
                         cld, ed = sign * c.cl_delta, c.e_delta
+                        wd = quadrature.sub_weights(surf.s, c.lo - 1e-9, c.hi + 1e-9)
                 cl_delta_rows[j].append(cld)
                 e_delta_rows[j].append(ed)
+                w_delta_rows[j].append(wd)
             for i, mode in enumerate(source.modes):
                 sign = mode_sign(mode.symmetry, side)
                 phi_rows[i].append(sign * mode.bending.get(surf.name, np.zeros(m)))
@@ -193,6 +198,7 @@ def build_strips(source: Source, origin: np.ndarray) -> Strips:
         **cat,
         cl_delta=stack(cl_delta_rows, len(controls)),
         e_delta=stack(e_delta_rows, len(controls)),
+        w_delta=stack(w_delta_rows, len(controls)),
         phi=stack(phi_rows, n_modes),
         theta=stack(theta_rows, n_modes),
     )
@@ -283,7 +289,7 @@ def _contract(st: Strips, g_lift, g_flap, g_mom, ls, lr, area, ref_len, rate_len
     static = wl @ ls
     static[:, 0] += wl @ (st.chord * st.cl_0) + (g_mom * st.w) @ (st.chord ** 2 * st.cm_ac)
     for jj in range(j):
-        static[:, N_STATIC_RIGID + jj] = (g_flap[:, jj, :] * st.w) @ (st.chord * st.cl_delta[jj])
+        static[:, N_STATIC_RIGID + jj] = (g_flap[:, jj, :] * st.w_delta[jj]) @ (st.chord * st.cl_delta[jj])
     rate = wl @ lr
     static /= (area * ref_len)[:, None]
     rate *= (2.0 / (area * ref_len * rate_len))[:, None]
