@@ -252,10 +252,13 @@ def find_non_finite(obj: Any, path: str = "") -> str | None:
     return None
 
 
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)  # built once: encode runs per step
+
+
 def encode(msg: dict[str, Any]) -> bytes:
     """Compact UTF-8 JSON; raises NonFiniteError rather than emit NaN/inf."""
     try:
-        return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+        return _ENCODER.encode(msg).encode()
     except ValueError:
         raise NonFiniteError(find_non_finite(msg) or "<unknown>") from None
 

@@ -90,7 +90,7 @@ class SimServer:
             encoding=json_enc,
             congestion_control=zenoh.CongestionControl.DROP,
             priority=STATE_PRIORITY,
-            express=True,  # no batching: latency over throughput
+            express=False,  # batch under back-pressure (a catch-up burst), sent at once when idle
         )
         self.diag_pub = s.declare_publisher(self.keys.diag, encoding=json_enc, priority=zenoh.Priority.DATA)
         self.event_pub = s.declare_publisher(

@@ -64,11 +64,20 @@ def build_config(
     return config
 
 
+# The state lane's transmit queue, in batches (zenoh's default is 2).  After a
+# machine stall the loop catches up with a burst of states; a deeper queue
+# lets the burst through instead of dropping it (DROP congestion control).
+STATE_TX_QUEUE_BATCHES = 16
+
+
 def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     """The server: a peer listening on the loopback by default."""
-    return build_config(
+    config = build_config(
         mode="peer", listen=listen, connect=connect, config_file=config_file, default_listen=[DEFAULT_ENDPOINT]
     )
+    if config_file is None:
+        _insert(config, "transport/link/tx/queue/size/interactive_high", STATE_TX_QUEUE_BATCHES)
+    return config
 
 
 def client_config(connect=None, config_file=None, listen=None) -> zenoh.Config:

@@ -148,6 +148,9 @@ def start_server(
             if chosen is None and "address already in use" in handle.log_text().lower() and attempt < 2:
                 continue
             raise
+        except BaseException:  # test timeout, Ctrl-C: never leave a server behind
+            handle.stop(signal.SIGKILL)
+            raise
     raise AssertionError("unreachable")
 
 

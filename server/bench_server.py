@@ -1,0 +1,271 @@
+"""`flexflight bench-server`: the real server loop, measured over zenoh (prints figures).
+
+Runs a platform baseline first (a bare spin loop's stalls and a 1 kHz sleep
+loop's lateness, in their own process), then starts `flexflight serve` as a
+separate process on a free loopback port and, from this process:
+
+- subscribes to every state: inter-arrival p50/p99/max and lost messages
+  (gaps in `seq`);
+- sends a command every --cmd-period-ms with a fresh id and times it to the
+  first state whose `cmd_id` matches (command-to-state latency);
+- reads the server's diag: achieved step rate over the run, sim-minus-wall
+  drift, overruns, catch-ups, loop work time.
+
+Not a timed test: it prints medians and the same-run baseline beside them,
+and says which targets were met.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import numpy as np
+
+TARGET_RATE_TOL = 1e-3  # achieved rate equals --rate to 0.1 %
+TARGET_CMD_P50_S = 2e-3
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--duration", type=float, default=12.0, metavar="S", help="measured run length (>= 10 s)")
+    parser.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="server step rate (default 1000)")
+    parser.add_argument("--publish-every", type=int, default=1, metavar="N")
+    parser.add_argument("--cmd-period-ms", type=float, default=20.0, metavar="MS", help="time between commands")
+    parser.add_argument("--baseline-s", type=float, default=5.0, metavar="S", help="platform baseline length")
+    parser.add_argument("--vehicle", metavar="FILE", help="vehicle file (default: the baseline vehicle)")
+    parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.duration < 10.0:
+        print("bench-server: note: the issue asks for at least 10 s; running anyway", file=sys.stderr)
+    print(f"platform baseline ({args.baseline_s:g} s, separate process) ...", flush=True)
+    baseline = _run_baseline(args.baseline_s)
+    print(f"server run ({args.duration:g} s at {args.rate:g} Hz) ...", flush=True)
+    result = _run_server_bench(args)
+    figures = {"baseline": baseline, **result}
+    _print_report(figures, args)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(figures, f, indent=2)
+    return 0
+
+
+# ------------------------------------------------------------------ baseline
+def _run_baseline(seconds: float) -> dict:
+    code = f"from server.bench_server import baseline_child; baseline_child({seconds!r})"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=seconds * 3 + 30)
+    if out.returncode != 0:
+        raise RuntimeError(f"baseline failed: {out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def baseline_child(seconds: float) -> None:
+    """Spin loop (perf_counter gaps) for half the time, 1 kHz sleep loop for the rest."""
+    now = time.perf_counter
+    half = seconds / 2
+    gaps = []
+    t_end = now() + half
+    last = now()
+    while last < t_end:
+        t = now()
+        gap = t - last
+        if gap > 50e-6:  # only stalls are interesting; keeps the list small
+            gaps.append(gap)
+        last = t
+    late = []
+    period = 1e-3
+    t0 = now()
+    k = 1
+    while now() - t0 < half:
+        due = t0 + k * period
+        d = due - now()
+        if d > 0:
+            time.sleep(d)
+        late.append(now() - due)
+        k += 1
+    gaps_a = np.array(gaps) if gaps else np.zeros(1)
+    late_a = np.array(late)
+    print(
+        json.dumps(
+            {
+                "spin_s": half,
+                "spin_stalls_over_0p5ms": int((gaps_a > 0.5e-3).sum()),
+                "spin_stalls_over_1ms": int((gaps_a > 1e-3).sum()),
+                "spin_stalls_over_5ms": int((gaps_a > 5e-3).sum()),
+                "spin_stalls_over_100ms": int((gaps_a > 0.1).sum()),
+                "spin_max_stall_ms": float(gaps_a.max() * 1e3),
+                "sleep_1khz_s": half,
+                "sleep_late_p50_ms": float(np.percentile(late_a, 50) * 1e3),
+                "sleep_late_p99_ms": float(np.percentile(late_a, 99) * 1e3),
+                "sleep_late_max_ms": float(late_a.max() * 1e3),
+            }
+        )
+    )
+
+
+# ------------------------------------------------------------------ server run
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _run_server_bench(args: argparse.Namespace) -> dict:
+    from clients.client import Client
+
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    prefix, name = f"bench-{uuid.uuid4().hex[:6]}", "bench"
+    argv = [sys.executable, "-m", "server.cli", "serve", "--listen", endpoint, "--prefix", prefix, "--name", name,
+            "--rate", str(args.rate), "--publish-every", str(args.publish_every)]
+    if args.vehicle:
+        argv += ["--vehicle", args.vehicle]
+    t_launch = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        client = Client(connect=[endpoint], prefix=prefix, name=name, timeout_s=60.0)
+        try:
+            return _measure(client, args, t_launch)
+        finally:
+            client.close()
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+
+
+def _measure(client, args, t_launch: float) -> dict:
+    import zenoh
+
+    now = time.perf_counter
+    lock = threading.Lock()
+    arrivals: list[float] = []
+    seqs: list[int] = []
+    sim_t: list[float] = []
+    pending: dict[int, float] = {}  # cmd id -> send time
+    latencies: list[float] = []
+    first_state = threading.Event()
+    recording = threading.Event()
+
+    def on_state(sample: zenoh.Sample) -> None:
+        t = now()
+        msg = json.loads(sample.payload.to_bytes())
+        first_state.set()
+        if not recording.is_set():
+            return
+        arrivals.append(t)
+        seqs.append(msg["seq"])
+        sim_t.append(msg["t"])
+        cid = msg["cmd_id"]
+        if cid is not None:
+            with lock:
+                sent = pending.pop(cid, None)
+            if sent is not None:
+                latencies.append(t - sent)
+
+    diags: list[dict] = []
+    client.wait_for_server(60.0)
+    sub = client.session.declare_subscriber(client.keys.state, on_state)
+    diag_stream = client.subscribe_diag(lambda d: diags.append(d) if recording.is_set() else None)
+    if not first_state.wait(30.0):
+        raise RuntimeError("no state from the server within 30 s")
+    ready_s = now() - t_launch
+    trim_el = client.subscribe_state().wait_latest(5.0)["controls"]["elevator_rad"]
+    time.sleep(1.5)  # let start-up transients (first diag window, JIT-free but cold caches) pass
+
+    recording.set()
+    t_end = now() + args.duration
+    period = args.cmd_period_ms / 1e3
+    k = 0
+    sent_count = 0
+    while now() < t_end:
+        cid = client.next_command_id()
+        with lock:
+            pending[cid] = now()
+        client.send_command(elevator_rad=trim_el + (1e-3 if k % 2 else -1e-3), cmd_id=cid)
+        sent_count += 1
+        k += 1
+        time.sleep(period)
+    time.sleep(1.2)  # the last diag window and the last echoes
+    recording.clear()
+    sub.undeclare()
+    diag_stream.close()
+
+    arr = np.array(arrivals)
+    inter = np.diff(arr) if len(arr) > 1 else np.zeros(1)
+    seq_a = np.array(seqs)
+    lost = int(np.sum(np.diff(seq_a) - 1)) if len(seq_a) > 1 else 0
+    lat = np.array(latencies) if latencies else np.full(1, np.nan)
+    sim_rate = (sim_t[-1] - sim_t[0]) / (arr[-1] - arr[0]) if len(arr) > 1 else float("nan")
+
+    d0, d1 = diags[0], diags[-1]
+    run_rate = (d1["steps"] - d0["steps"]) / (d1["uptime_s"] - d0["uptime_s"])
+    return {
+        "rate_hz": args.rate,
+        "duration_s": args.duration,
+        "ready_s": ready_s,
+        "achieved_rate_hz": run_rate,
+        "achieved_rate_error": run_rate / args.rate - 1.0,
+        "sim_per_wall_at_subscriber": sim_rate,
+        "drift_final_ms": d1["sim_minus_wall_s"] * 1e3,
+        "drift_max_abs_ms": max(d["max_abs_sim_minus_wall_s"] for d in diags) * 1e3,
+        "overruns": d1["overruns"] - d0["overruns"],
+        "catchups": d1["catchups"] - d0["catchups"],
+        "slipped_ms": (d1["slipped_s"] - d0["slipped_s"]) * 1e3,
+        "work_p50_us_median": float(np.median([d["work_us"]["p50"] for d in diags])),
+        "work_p99_us_median": float(np.median([d["work_us"]["p99"] for d in diags])),
+        "work_max_us": float(max(d["work_us"]["max"] for d in diags)),
+        "states_received": len(arr),
+        "states_lost": lost,
+        "interarrival_p50_ms": float(np.percentile(inter, 50) * 1e3),
+        "interarrival_p99_ms": float(np.percentile(inter, 99) * 1e3),
+        "interarrival_max_ms": float(inter.max() * 1e3),
+        "commands_sent": sent_count,
+        "commands_echoed": len(latencies),
+        "cmd_to_state_p50_ms": float(np.percentile(lat, 50) * 1e3),
+        "cmd_to_state_p99_ms": float(np.percentile(lat, 99) * 1e3),
+        "cmd_to_state_max_ms": float(lat.max() * 1e3),
+        "cmds_rejected": sum(d1["cmds_rejected"].values()),
+    }
+
+
+def _print_report(f: dict, args) -> None:
+    b = f["baseline"]
+    print()
+    print(f"flexflight bench-server: {f['duration_s']:g} s at {f['rate_hz']:g} Hz, publish every {args.publish_every}")
+    print("platform baseline (same run, separate process):")
+    print(f"  spin loop {b['spin_s']:.1f} s: stalls >0.5 ms {b['spin_stalls_over_0p5ms']}, >1 ms {b['spin_stalls_over_1ms']}, "
+          f">5 ms {b['spin_stalls_over_5ms']}, >100 ms {b['spin_stalls_over_100ms']}, max {b['spin_max_stall_ms']:.2f} ms")
+    print(f"  1 kHz sleep loop lateness: p50 {b['sleep_late_p50_ms']:.3f} ms, p99 {b['sleep_late_p99_ms']:.3f} ms, "
+          f"max {b['sleep_late_max_ms']:.2f} ms")
+    print("server:")
+    print(f"  ready (launch -> first state)  {f['ready_s']:.2f} s")
+    print(f"  achieved step rate             {f['achieved_rate_hz']:.3f} Hz ({f['achieved_rate_error'] * 100:+.4f} %)")
+    print(f"  sim/wall at subscriber         {f['sim_per_wall_at_subscriber']:.6f}")
+    print(f"  sim - wall: final {f['drift_final_ms']:+.3f} ms, max |.| {f['drift_max_abs_ms']:.3f} ms")
+    print(f"  overruns {f['overruns']}, catch-ups {f['catchups']}, slipped {f['slipped_ms']:.1f} ms")
+    print(f"  loop work per step: p50 {f['work_p50_us_median']:.1f} us, p99 {f['work_p99_us_median']:.1f} us "
+          f"(window medians), max {f['work_max_us']:.0f} us")
+    print(f"  states received {f['states_received']}, lost {f['states_lost']}")
+    print(f"  state inter-arrival: p50 {f['interarrival_p50_ms']:.3f} ms, p99 {f['interarrival_p99_ms']:.3f} ms, "
+          f"max {f['interarrival_max_ms']:.2f} ms  (baseline sleep p99 {b['sleep_late_p99_ms']:.3f} ms late)")
+    print(f"  command -> state: p50 {f['cmd_to_state_p50_ms']:.3f} ms, p99 {f['cmd_to_state_p99_ms']:.3f} ms, "
+          f"max {f['cmd_to_state_max_ms']:.2f} ms ({f['commands_echoed']}/{f['commands_sent']} echoed)")
+    print("targets:")
+    ok_rate = abs(f["achieved_rate_error"]) <= TARGET_RATE_TOL
+    ok_lat = f["cmd_to_state_p50_ms"] < TARGET_CMD_P50_S * 1e3
+    ok_lost = f["states_lost"] == 0
+    print(f"  rate within 0.1 %        {'met' if ok_rate else 'MISSED'}")
+    print(f"  cmd->state p50 < 2 ms    {'met' if ok_lat else 'MISSED'}")
+    print(f"  no state lost            {'met' if ok_lost else 'MISSED'}")
