@@ -12,6 +12,8 @@ from server.vehicle.loader import VehicleError, available_variants, load_vehicle
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", type=Path, help="vehicle YAML file")
     parser.add_argument("--variant", help="check only this variant (default: every variant the file has)")
+    parser.add_argument("--frequency-scale", type=float, metavar="K",
+                        help="multiply every in vacuo modal frequency by K (a stiffness knob)")
     parser.add_argument("--trim", action="store_true", help="also trim each variant at its flight condition")
 
 
@@ -19,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         variants = [args.variant] if args.variant else list(available_variants(args.file)) or [None]
         for variant in variants:
-            vehicle = load_vehicle(args.file, variant=variant)
+            vehicle = load_vehicle(args.file, variant=variant, frequency_scale=args.frequency_scale)
             print(vehicle.summary())
             if args.trim:
                 from server.analysis.trim import TrimError, trim
