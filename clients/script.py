@@ -39,7 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-reset", action="store_true", help="start from the current state, not a reset to trim")
     parser.add_argument("--compare-linear", action="store_true",
                         help="run the same input through the trimmed linear model and report differences")
-    parser.add_argument("--bode", metavar="PNG", help="from a sweep: plot the estimated q_cockpit/elevator response")
+    parser.add_argument("--bode", metavar="PNG",
+                        help="from an elevator sweep: plot estimated vs analytic q_cockpit/elevator response")
+    parser.add_argument("--vehicle", metavar="FILE",
+                        help="vehicle file for the linear model (default: vehicles/<server's vehicle>.yaml)")
     parser.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
 
 
@@ -262,6 +265,166 @@ def summary(run: Run, cols: dict[str, np.ndarray]) -> str:
     return "\n".join(lines)
 
 
+# ---------------------------------------------------------------- linear model and frequency response
+
+# linear-model output name -> (table column, label, display scale, unit)
+LINEAR_OUTPUTS = (
+    ("alpha_rad", "alpha_rad", "alpha", DEG, "deg"),
+    ("euler_rad.theta", "euler_rad.1", "theta", DEG, "deg"),
+    ("omega_body_radps.q", "omega_body_radps.1", "q", DEG, "deg/s"),
+    ("q_cockpit_radps", "sensors.q_cockpit_radps", "q_cockpit", DEG, "deg/s"),
+    ("nz_g", "sensors.nz_g", "nz", 1.0, "g"),
+    ("airspeed_mps", "airspeed_mps", "airspeed", 1.0, "m/s"),
+    ("altitude_m", "altitude_m", "altitude", 1.0, "m"),
+)
+
+
+def linear_setup(info: dict, vehicle_file: str | None = None):
+    """The server's vehicle (its file in vehicles/, or vehicle_file) trimmed at the server's condition."""
+    from server.analysis.trim import trim
+    from server.vehicle import VEHICLES_DIR, load_vehicle
+
+    path = vehicle_file or Path(VEHICLES_DIR) / f"{info['vehicle']}.yaml"
+    vehicle = load_vehicle(path)
+    cond = info.get("trim_condition") or {}
+    return vehicle, trim(vehicle, cond.get("altitude_m"), cond.get("mach"))
+
+
+def _uniform(cols: dict, dt: float):
+    """Rows resampled on a uniform tau grid (fills the rare dropped state by interpolation)."""
+    tau = cols["tau"]
+    grid = np.arange(0.0, tau[-1] + 0.5 * dt, dt)
+    return grid, lambda name: np.interp(grid, tau, cols[name])
+
+
+def simulate_linear(model, cols: dict, dt: float):
+    """Deviation outputs of the linear model driven by the applied control deviations (zero-order hold)."""
+    from scipy.linalg import expm
+
+    grid, at = _uniform(cols, dt)
+    u = np.stack([at(f"controls.{name}") - cols[f"controls.{name}"][0] for name in model.input_names], axis=1)
+    nx, nu = model.B.shape
+    m = np.zeros((nx + nu, nx + nu))
+    m[:nx, :nx], m[:nx, nx:] = model.A, model.B
+    e = expm(m * dt)
+    ad, bd = e[:nx, :nx], e[:nx, nx:]
+    x = np.zeros(nx)
+    y = np.empty((len(grid), model.C.shape[0]))
+    for k in range(len(grid)):
+        y[k] = model.C @ x + model.D @ u[k]
+        x = ad @ x + bd @ u[k]
+    return grid, y
+
+
+def compare_linear(info: dict, run: Run, cols: dict, vehicle_file: str | None = None) -> tuple[str, dict]:
+    """Per-output differences between the server's nonlinear run and the trimmed linear model."""
+    from server.analysis.linear import linearize
+
+    vehicle, tr = linear_setup(info, vehicle_file)
+    model = linearize(vehicle, tr)
+    dt = float(np.median(np.diff(cols["tau"])))
+    grid, y = simulate_linear(model, cols, dt)
+    _, at = _uniform(cols, dt)
+    lines = [f"linear model ({vehicle.name}, trimmed at {tr.altitude_m:.0f} m, Mach {tr.mach:.3f}; input: applied "
+             f"control deviations): per-output deviation from trim",
+             f"  {'output':<10} {'peak |nonlin|':>14} {'max |diff|':>11} {'rms diff':>10} {'max/peak':>9}  unit"]
+    figures = {}
+    outputs = list(LINEAR_OUTPUTS) + [(f"eta.{i + 1}", f"eta.{i}", f"eta_{i + 1}", 1.0, "1")
+                                      for i in range(vehicle.n_modes)]
+    for out_name, col, label, scale, unit in outputs:
+        if out_name not in model.output_names or col not in cols:
+            continue
+        nonlin = (at(col) - cols[col][0]) * scale
+        lin = y[:, model.output_names.index(out_name)] * scale
+        diff = nonlin - lin
+        peak = float(np.max(np.abs(nonlin)))
+        figures[label] = {"peak": peak, "max_diff": float(np.max(np.abs(diff))),
+                          "rms_diff": float(np.sqrt(np.mean(diff**2)))}
+        rel = figures[label]["max_diff"] / peak if peak > 0 else 0.0
+        lines.append(f"  {label:<10} {peak:14.5g} {figures[label]['max_diff']:11.4g} "
+                     f"{figures[label]['rms_diff']:10.4g} {100 * rel:8.2f}%  {unit}")
+    return "\n".join(lines), figures
+
+
+def estimate_frequency_response(cols: dict, segment: M.Segment, dt: float, n_bins: int = 30):
+    """q_cockpit/elevator [(rad/s)/deg] from a sweep: cross-spectrum over log-spaced bins (ETFE, averaged).
+
+    A hold after the sweep lets the response decay inside the window (better estimate).
+    """
+    _, at = _uniform(cols, dt)
+    grid = np.arange(0.0, cols["tau"][-1] + 0.5 * dt, dt)
+    sel = grid >= segment.start_s  # from rest at the sweep start to the end of the run: the tail's response counts
+    u = (at("controls.elevator_rad") - cols["controls.elevator_rad"][0])[sel] * DEG
+    y = (at("sensors.q_cockpit_radps") - cols["sensors.q_cockpit_radps"][0])[sel]
+    u, y = u - u.mean(), y - y.mean()
+    U, Y = np.fft.rfft(u), np.fft.rfft(y)
+    f = np.fft.rfftfreq(len(u), dt)
+    edges = np.geomspace(segment.f0_hz * 1.1, segment.f1_hz * 0.9, n_bins + 1)
+    fc, H = [], []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        k = (f >= lo) & (f < hi)
+        if not k.any():
+            continue
+        fc.append(np.sqrt(lo * hi))
+        H.append(np.sum(Y[k] * np.conj(U[k])) / np.sum(np.abs(U[k]) ** 2))
+    return np.array(fc), np.array(H)
+
+
+def analytic_response(model, f_hz: np.ndarray) -> np.ndarray:
+    """C (jw I - A)^-1 B + D of a SISO model at f_hz."""
+    eye = np.eye(model.A.shape[0])
+    return np.array([(model.C @ np.linalg.solve(2j * np.pi * f * eye - model.A, model.B) + model.D)[0, 0]
+                     for f in f_hz])
+
+
+def bode_plot(info: dict, run: Run, cols: dict, png: str | Path, vehicle_file: str | None = None) -> tuple[str, dict]:
+    """Estimated vs analytic q_cockpit/elevator from the maneuver's sweep, saved as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from server.analysis.linear import q_cockpit_per_deg_elevator
+
+    sweeps = [s for s in run.maneuver.sweeps() if s.channel == "elevator"]
+    if not sweeps:
+        return "no elevator sweep in this maneuver: no frequency response", {}
+    seg = sweeps[0]
+    vehicle, tr = linear_setup(info, vehicle_file)
+    dt = float(np.median(np.diff(cols["tau"])))
+    f, H = estimate_frequency_response(cols, seg, dt)
+    model = q_cockpit_per_deg_elevator(vehicle, tr)
+    fa = np.geomspace(seg.f0_hz, seg.f1_hz, 400)
+    Ha, Hb = analytic_response(model, fa), analytic_response(model, f)
+    mag_err = 20 * np.log10(np.abs(H) / np.abs(Hb))
+    ph_err = np.degrees(np.angle(H / Hb))
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 6.5))
+    w, wa = 2 * np.pi * f, 2 * np.pi * fa
+    ax1.semilogx(wa, 20 * np.log10(np.abs(Ha)), "-", label="linear model (analytic)")
+    ax1.semilogx(w, 20 * np.log10(np.abs(H)), "o", ms=4, label="estimated from the sweep (server)")
+    ax1.set_ylabel("|q_cockpit / δe|  [dB of (rad/s)/deg]")
+    ax1.grid(True, which="both", alpha=0.3)
+    ax1.legend()
+    ax1.set_title(f"{vehicle.name}: q_cockpit/elevator, {seg.spacing} sweep {seg.f0_hz:g}-{seg.f1_hz:g} Hz, "
+                  f"{abs(seg.amplitude) * DEG:g} deg")
+    ax2.semilogx(wa, np.degrees(np.unwrap(np.angle(Ha))), "-")
+    ph = np.degrees(np.angle(H))
+    ref = np.interp(f, fa, np.degrees(np.unwrap(np.angle(Ha))))
+    ax2.semilogx(w, ph + 360 * np.round((ref - ph) / 360), "o", ms=4)  # same branch as the analytic curve
+    ax2.set_ylabel("phase [deg]")
+    ax2.set_xlabel("frequency [rad/s]")
+    ax2.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    Path(png).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    figures = {"bins": len(f), "mag_err_db_median": float(np.median(np.abs(mag_err))),
+               "mag_err_db_max": float(np.max(np.abs(mag_err))), "phase_err_deg_median": float(np.median(np.abs(ph_err)))}
+    return (f"frequency response q_cockpit/elevator: {len(f)} bins {f[0]:.3g}-{f[-1]:.3g} Hz; vs analytic: "
+            f"|magnitude| error median {figures['mag_err_db_median']:.2f} dB (max {figures['mag_err_db_max']:.2f} dB), "
+            f"phase error median {figures['phase_err_deg_median']:.1f} deg; plot {png}"), figures
+
+
 def run(args) -> int:
     from clients.client import ClientError
     from clients.connection import client_from_args
@@ -303,12 +466,11 @@ def run(args) -> int:
         print(summary(result, cols))
         print(f"wrote {csv_path} and {npz_path} ({len(cols['tau'])} rows, {len(cols)} columns)")
         if args.compare_linear or args.bode:
-            from clients import script_analysis
-
+            info = client.info()
             if args.compare_linear:
-                print(script_analysis.compare_linear_report(client, result, cols))
+                print(compare_linear(info, result, cols, args.vehicle)[0])
             if args.bode:
-                print(script_analysis.bode_plot(client, result, cols, args.bode))
+                print(bode_plot(info, result, cols, args.bode, args.vehicle)[0])
         return 0 if result.stopped is None else 3
     finally:
         client.close()

@@ -85,3 +85,29 @@ def test_bad_file_and_no_server(tmp_path):
                         f"tcp/127.0.0.1:{free_port()}", "--name", "x", "--timeout", "1"],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "flexflight serve" in p.stderr, p.stderr
+
+
+def test_sweep_compare_linear_and_bode(server_process, tmp_path):
+    """A short log sweep: the server's response against the trimmed linear model (lead's server.analysis)."""
+    srv = server_process(name="scriptsweep")
+    f = tmp_path / "sweep.yaml"
+    f.write_text("name: short sweep\nclock: lockstep\ncommand_rate: 100 Hz\nsettle: 0.5 s\nsegments:\n"
+                 "  - {type: sweep, channel: elevator, amplitude: 0.25 deg, f0: 0.3 Hz, f1: 3 Hz, duration: 12 s}\n"
+                 "  - {type: hold, duration: 3 s}\n")
+    png = tmp_path / "bode.png"
+    proc = run_script(srv, f, tmp_path / "sweep", "--compare-linear", "--bode", str(png), timeout=150)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    print("\n" + proc.stdout)
+    assert png.stat().st_size > 10_000
+    from clients import script as S
+
+    d = dict(np.load(tmp_path / "sweep.npz"))
+    m = M.load(f)
+    with srv.client() as c:
+        info = c.info()
+    text, fig = S.compare_linear(info, S.Run(m, {}, 0.0), d)
+    for label in ("alpha", "q", "q_cockpit", "nz"):  # small inputs: the linear model must agree closely
+        assert fig[label]["max_diff"] <= 0.05 * fig[label]["peak"], (label, fig[label])
+    _, fr = S.bode_plot(info, S.Run(m, {}, 0.0), d, tmp_path / "bode2.png")
+    assert fr["bins"] >= 15
+    assert fr["mag_err_db_median"] < 1.5 and fr["phase_err_deg_median"] < 10.0, fr
