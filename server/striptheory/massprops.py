@@ -149,6 +149,8 @@ def check_modes(source: Source, strips: Strips, cg: np.ndarray, enforce: bool = 
         mode_i = (motion.strip_d[i], motion.strip_rot[i], motion.pm_d[i], motion.pm_rot[i])
         for a, (_, *rig) in enumerate(rigid):
             norm_r = _inner(source, strips, *rig, *rig)
+            if norm_r <= 0.0:
+                continue  # this rigid motion moves no mass (e.g. pitch of masses all on the y axis)
             ma[i, a] = abs(_inner(source, strips, *mode_i, *rig)) / np.sqrt(max(gm[i], 1e-300) * norm_r)
     orth = np.eye(n)
     for i in range(n):
