@@ -120,6 +120,7 @@ class PilotStation:
 
     def __init__(self, client, mapping: PM.Mapping, *, pilot_id: str, rate_hz: float = 50.0,
                  joystick_index: int = 0, keyboard_only: bool = False, inject: list[float] | None = None):
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         import pygame
 
         self.pg = pygame
