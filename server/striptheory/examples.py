@@ -27,7 +27,7 @@ BASE = {
 
 
 def rectangular_wing(span=10.0, chord=1.0, n_half=16, stations=None, cl_alpha=5.0, cl_0=0.2, incidence_deg=2.0,
-                     cm_ac=-0.05, x_le=0.0, ea_fraction=0.4, mass_per_length=10.0, point_mass=None,
+                     cm_ac=-0.05, x_le=0.0, ea_fraction=0.4, mass_per_length=10.0, pitch_inertia=0.5, point_mass=None,
                      flap=None, aileron=None, modes=(), mirror=True) -> dict:
     """Source mapping of a rectangular wing.
 
@@ -48,6 +48,7 @@ def rectangular_wing(span=10.0, chord=1.0, n_half=16, stations=None, cl_alpha=5.
             "s": {"value": s.tolist(), "unit": "m"}, "chord": f"{chord} m", "x_le": f"{x_le} m",
             "x_ea": f"{x_ea} m", "cl_alpha": f"{cl_alpha} 1/rad", "cl_0": cl_0,
             "incidence": f"{incidence_deg} deg", "cm_ac": cm_ac, "mass_per_length": f"{mass_per_length} kg/m",
+            "pitch_inertia_per_length": f"{pitch_inertia} kg*m",
         },
     }
     controls = {}

@@ -67,6 +67,11 @@ def mass_properties(source: Source, strips_datum: Strips) -> MassProperties:
     inertia += _section_inertia(strips_datum).sum(axis=0)
     for p in source.point_masses:
         inertia += p.inertia
+    principal = np.linalg.eigvalsh(inertia)
+    if principal.min() <= 1e-9 * max(principal.max(), 1e-300):
+        raise SourceError(source.path, "surfaces", "the mass distribution has a zero principal moment of inertia "
+                                                   f"({', '.join(f'{v:.4g}' for v in principal)} kg*m^2): give "
+                                                   "pitch_inertia_per_length, x_mass offsets or point-mass inertia")
     return MassProperties(total, cg, inertia)
 
 
