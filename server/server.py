@@ -64,6 +64,11 @@ class SimServer:
         self.last_id: int | None = None  # highest id accepted (replay guard)
         self.last_state: dict[str, Any] | None = None
         self._since_publish = 0
+        # Touch every kernel now, so the first paced step does not pay numba's
+        # cache load (~0.1 s) and start with an overrun.  reset() restores the
+        # trim exactly, so lockstep runs stay bit-identical.
+        sim.step(1)
+        sim.reset()
         snap = sim.snapshot()
         self.trim_condition = {"altitude_m": snap["altitude_m"], "mach": snap["mach"]}
 
