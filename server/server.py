@@ -58,6 +58,7 @@ class SimServer:
         self.spec = P.CommandSpec.from_controls((c.wire_name, c.kind) for c in sim.vehicle.controls)
 
         self.status = P.STATUS_RUNNING
+        self._status_before_divergence = P.STATUS_RUNNING
         self.stop_reason: str | None = None
         self.seq = 0
         self.cmd_id: int | None = None  # id of the last applied command
@@ -277,11 +278,14 @@ class SimServer:
         self._event(kind, message, force=True)
 
     def _diverge(self, reason: str, publish: bool = True) -> None:
+        self._status_before_divergence = self.status
         self._set_status(P.STATUS_DIVERGED, P.EVENT_DIVERGED, f"simulation diverged: {reason}; frozen until reset or trim", publish)
 
     def _restart_status(self) -> str:
-        """After reset/trim: paused stays paused, anything else runs."""
-        return P.STATUS_PAUSED if self.status == P.STATUS_PAUSED else P.STATUS_RUNNING
+        """After reset/trim: paused stays paused, diverged goes back to what it
+        was (a lockstep client stays in lockstep), anything else runs."""
+        status = self._status_before_divergence if self.status == P.STATUS_DIVERGED else self.status
+        return P.STATUS_PAUSED if status == P.STATUS_PAUSED else P.STATUS_RUNNING
 
     # ------------------------------------------------------------ queries
     def _serve_queries(self) -> None:

@@ -303,3 +303,29 @@ def test_discovery_and_clear_error_when_no_server():
 
     with pytest.raises(ServerNotFound, match="flexflight serve"):
         Client(connect=[f"tcp/127.0.0.1:{free_port()}"], timeout_s=0.5)
+
+
+def test_divergence_freezes_without_nan_until_reset(server_process):
+    srv = server_process("--paused", name="spin")
+    with srv.client() as c:
+        events = c.subscribe_events()
+        states = c.subscribe_state()
+        c.send_command(elevator_rad=-0.43, throttle=1.0)  # full nose-up: alpha leaves the envelope
+        with pytest.raises(ControlError, match="diverged") as err:
+            c.step(60000)
+        reply = err.value.reply
+        assert 0 < reply["steps"] < 60000
+        frozen = reply["state"]
+        assert frozen["status"] == P.STATUS_DIVERGED and all_finite(frozen)
+        event = events.wait_for(lambda e: e["kind"] == P.EVENT_DIVERGED, timeout_s=5.0)
+        assert "alpha" in event["message"] or "rad" in event["message"]
+        with pytest.raises(ControlError, match="reset or trim"):
+            c.resume()
+        with pytest.raises(ControlError, match="only while paused"):
+            c.step(1)
+        time.sleep(0.1)
+        for s in states.drain():
+            assert all_finite(s)
+        restarted = c.reset()["state"]  # back to lockstep, where it diverged from
+        assert restarted["status"] == P.STATUS_PAUSED and restarted["t"] == 0.0
+        assert c.step(10)["status"] == P.STATUS_PAUSED
