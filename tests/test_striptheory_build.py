@@ -166,6 +166,13 @@ def test_cli_prints_one_line_and_exits_nonzero_on_bad_source(tmp_path, capsys):
     assert err.count("\n") == 1 and "Traceback" not in err
     assert "bad.yaml: surfaces.wing.stations.s: stations must be sorted" in err
     assert not (tmp_path / "out.yaml").exists()
+    src = free_free_source()
+    src["controls"]["throttle"]["max"] = 2
+    path.write_text(yaml.safe_dump(src))
+    assert cli_main(["build-vehicle", str(path), "-o", str(tmp_path / "out.yaml")]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "controls.throttle.min: throttle limits must satisfy" in err
+    assert not (tmp_path / "out.yaml").exists() and not list(tmp_path.glob(".*.yaml"))
     path.write_text("format: [unclosed")
     assert cli_main(["build-vehicle", str(path)]) == 1
     assert "not valid YAML" in capsys.readouterr().err

@@ -20,13 +20,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from server.striptheory.builder import build_vehicle, build
+    from server.striptheory.builder import build_vehicle
     from server.striptheory.surfaces import SourceError
     from server.vehicle.loader import VehicleError
 
     try:
         if args.check:
-            result = build(args.source)
+            result, _ = build_vehicle(args.source)  # validates the result with the vehicle loader too
             text = result.text()
             if args.output is not None:
                 try:
@@ -49,8 +49,11 @@ def run(args: argparse.Namespace) -> int:
         print(str(exc), file=sys.stderr)
         return 1
     except VehicleError as exc:
-        print(f"generated vehicle does not load (builder bug, please report): {exc}", file=sys.stderr)
-        return 2
+        # The sections the builder copies through (controls, propulsion, flight_condition, envelope,
+        # variants) are checked by the vehicle loader on the generated file.
+        print(f"{args.source}: {exc.key}: {exc.problem} (the vehicle loader's check of the generated file)",
+              file=sys.stderr)
+        return 1
     dp = result.design
     print(f"wrote {output}: {vehicle.name}, {vehicle.n_modes} modes, mass {vehicle.mass_kg:.1f} kg; "
           f"design trim alpha {dp.alpha_rad * 57.29577951308232:.2f} deg, C_L {dp.cl:.3f}")

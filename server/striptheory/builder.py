@@ -331,20 +331,27 @@ def build_vehicle(source_path: Path | str, output_path: Path | str | None = None
     Raises SourceError for a bad source and VehicleError if the result does
     not load (a builder bug).
     """
+    import os
+    import tempfile
+
     result = build(source_path, enforce_checks=enforce_checks)
     text = result.text()
-    if output_path is None:
-        import tempfile
-
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / f"{result.source.name}.yaml"
-            out.write_text(text, encoding="utf-8")
-            vehicle = load_vehicle(out)
-    else:
-        out = Path(output_path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
-        vehicle = load_vehicle(out)
+    target = Path(output_path) if output_path is not None else None
+    folder = target.parent if target is not None else None
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+    # Write beside the target and load it back; only a file that loads replaces the target.
+    fd, tmp = tempfile.mkstemp(suffix=".yaml", prefix=f".{result.source.name}.", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        vehicle = load_vehicle(tmp)
+        if target is not None:
+            os.replace(tmp, target)
+            vehicle = load_vehicle(target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     return result, vehicle
 
 
