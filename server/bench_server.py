@@ -223,6 +223,7 @@ def _measure(client, args, t_launch: float) -> dict:
         "overruns": d1["overruns"] - d0["overruns"],
         "catchups": d1["catchups"] - d0["catchups"],
         "slipped_ms": (d1["slipped_s"] - d0["slipped_s"]) * 1e3,
+        "late_events": d1["late_events"] - d0["late_events"],
         "work_p50_us_median": float(np.median([d["work_us"]["p50"] for d in diags])),
         "work_p99_us_median": float(np.median([d["work_us"]["p99"] for d in diags])),
         "work_max_us": float(max(d["work_us"]["max"] for d in diags)),
@@ -254,7 +255,8 @@ def _print_report(f: dict, args) -> None:
     print(f"  achieved step rate             {f['achieved_rate_hz']:.3f} Hz ({f['achieved_rate_error'] * 100:+.4f} %)")
     print(f"  sim/wall at subscriber         {f['sim_per_wall_at_subscriber']:.6f}")
     print(f"  sim - wall: final {f['drift_final_ms']:+.3f} ms, max |.| {f['drift_max_abs_ms']:.3f} ms")
-    print(f"  overruns {f['overruns']}, catch-ups {f['catchups']}, slipped {f['slipped_ms']:.1f} ms")
+    print(f"  overruns {f['overruns']}, catch-ups {f['catchups']}, slipped {f['slipped_ms']:.1f} ms, "
+          f"late >5 ms {f['late_events']} (baseline spin stalls >5 ms: {b['spin_stalls_over_5ms']} in {b['spin_s']:.1f} s)")
     print(f"  loop work per step: p50 {f['work_p50_us_median']:.1f} us, p99 {f['work_p99_us_median']:.1f} us "
           f"(window medians), max {f['work_max_us']:.0f} us")
     print(f"  states received {f['states_received']}, lost {f['states_lost']}")

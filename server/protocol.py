@@ -209,6 +209,7 @@ DIAG_FIELDS = (
     ("overruns", "1", "total stalls longer than the catch-up bound"),
     ("catchups", "1", "total loop iterations that ran more than one step"),
     ("slipped_s", "s", "total sim time given up to overruns"),
+    ("late_events", "1", "total times sim fell more than 5 ms behind wall (caught up or overrun)"),
     ("work_us", "us", "loop work per step in the window: {p50, p99, max, n}"),
     ("steps", "1", "total steps"),
     ("states_published", "1", "total state messages"),

@@ -21,6 +21,10 @@ from dataclasses import dataclass
 from server.protocol import CLOCK_FAST, CLOCK_REALTIME, CLOCKS
 
 DEFAULT_MAX_CATCHUP_S = 0.1
+# Sim may trail wall by this much before it counts as a late event.  Stalls
+# between this and the catch-up bound are caught up (no sim time lost) but
+# still counted, so every excursion beyond 5 ms is accounted for.
+DRIFT_TOLERANCE_S = 0.005
 
 
 @dataclass
@@ -28,6 +32,7 @@ class PacerCounters:
     overruns: int = 0  # stalls longer than max_catchup_s (excess wall time given up)
     catchups: int = 0  # iterations that had to run more than one step
     slipped_s: float = 0.0  # sim time given up to overruns, total
+    late_events: int = 0  # times sim fell more than DRIFT_TOLERANCE_S behind wall
 
 
 class Pacer:
@@ -52,6 +57,8 @@ class Pacer:
         self.max_catchup_steps = max(1, int(max_catchup_s * speed / dt_s))
         self.now = now
         self.counters = PacerCounters()
+        self._late_steps = max(1, int(DRIFT_TOLERANCE_S * speed / dt_s))
+        self._late = False
         self.anchor()
 
     def anchor(self) -> None:
@@ -64,6 +71,10 @@ class Pacer:
         if self.fast:
             return 1
         owed = self._owed(self.now())
+        behind = owed - 1  # steps beyond the one due now
+        if behind > self._late_steps and not self._late:
+            self.counters.late_events += 1  # once per excursion, not per iteration
+        self._late = behind > self._late_steps
         if owed > self.max_catchup_steps:
             # Stall beyond the bound: count it, give the excess up, run one step.
             self.counters.overruns += 1

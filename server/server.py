@@ -229,6 +229,7 @@ class SimServer:
             overruns=c.overruns,
             catchups=c.catchups,
             slipped_s=c.slipped_s,
+            late_events=c.late_events,
             work_us=self.work.summary(),
             steps=self.total_steps,
             states_published=self.seq,
@@ -377,7 +378,7 @@ class SimServer:
         if self.status != P.STATUS_PAUSED:
             return P.reply_error(f"ctl/step works only while paused (status {self.status}); call ctl/pause first")
         done = 0
-        while done < n and self._step_once():
+        while done < n and self.stop_reason is None and self._step_once():
             done += 1
         if self.status == P.STATUS_DIVERGED:
             return {**P.reply_error(f"diverged after {done} of {n} steps"), "steps": done, "state": self.last_state}

@@ -42,7 +42,11 @@ def test_late_loop_catches_up_without_drift():
     pacer = Pacer(1e-3, now=clock, max_catchup_s=0.1)
     assert run_for(pacer, clock, 1.0, 5e-3) == 1000  # woken every 5 ms: 5 steps at a time
     assert pacer.counters.catchups > 0 and pacer.counters.overruns == 0
+    assert pacer.counters.late_events == 0  # 5 ms late at worst: within the tolerance
     assert abs(pacer.sim_minus_wall_s()) < 1e-3
+    clock.t += 0.02  # a 20 ms stall: caught up, but counted as late
+    pacer.advance(pacer.due())
+    assert pacer.counters.late_events == 1 and pacer.counters.overruns == 0
 
 
 def test_stall_beyond_the_bound_counts_an_overrun_and_gives_the_time_up():
@@ -51,7 +55,7 @@ def test_stall_beyond_the_bound_counts_an_overrun_and_gives_the_time_up():
     run_for(pacer, clock, 0.2, 1e-3)
     clock.t += 0.5  # the machine stalls for 500 ms
     n = pacer.due()
-    assert n == 1 and pacer.counters.overruns == 1
+    assert n == 1 and pacer.counters.overruns == 1 and pacer.counters.late_events == 1
     assert pacer.counters.slipped_s == pytest.approx(0.499, abs=1e-6)
     pacer.advance(n)
     assert abs(pacer.sim_minus_wall_s()) < 1e-3  # no burst of 500 steps, no lasting drift
