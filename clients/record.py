@@ -11,7 +11,7 @@ client; the Rerun viewer is addressed with `--spawn` / `--viewer-url`.
 Scalars are logged at the full state rate, batched with `send_columns` every
 `--flush-ms` (default 50 ms of sim or wall time, whichever comes first); the
 3D pose and elastic outline are decimated to 50 Hz, the trajectory to 10 Hz
-and the mode bar chart to 20 Hz.  SIGINT/SIGTERM flush and close the file
+and the mode bar chart to 10 Hz.  SIGINT/SIGTERM flush and close the file
 (footer written); a SIGKILLed recorder leaves a readable file that lacks at
 most the last flush period and its footer (`--repair` adds one).
 """
@@ -200,7 +200,7 @@ def _record(args, client, info, say) -> int:
                for kind, key in (("state", keys.state), ("diag", keys.diag), ("event", keys.event))]
     stop = _Stop()
     say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
-        f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 20 Hz"
+        f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 10 Hz"
         + (f"; elastic outline x{args.exaggerate:g}" if has_shapes else "; outline drawn rigid (no mode shapes)"
            if outline is not None else "; no outline"))
     start = time.monotonic()
@@ -235,12 +235,12 @@ def _record(args, client, info, say) -> int:
     wall = time.monotonic() - start
     f = logger.figures()
     size = os.path.getsize(args.out) if args.out and os.path.exists(args.out) else 0
-    sim = (logger.last_t - first_t) if first_t is not None else 0.0
-    say(f"stopped ({stop.reason}): {f['written']} states over {sim:.3f} s sim / {wall:.1f} s wall "
+    span = f"t {first_t:.3f}..{logger.last_t:.3f} s" if first_t is not None else "no states"
+    say(f"stopped ({stop.reason}): {f['written']} states ({span}) in {wall:.1f} s wall "
         f"({f['written'] / max(wall, 1e-9):.0f} states/s), {f['flushes']} flushes "
         f"(mean {f['flush_ms_mean']:.2f} ms, max {f['flush_ms_max']:.1f} ms), "
         f"seq gaps {f['seq_gaps']} ({f['missing_seq']} missing), queue drops {inbox.dropped}, "
-        f"non-finite rejected {f['rejected_nonfinite']}" + (f"; {args.out}: {size / 1e6:.1f} MB" if args.out else ""))
+        f"rejected: non-finite {f['rejected_nonfinite']}, malformed {f['rejected_malformed']}" + (f"; {args.out}: {size / 1e6:.1f} MB" if args.out else ""))
     if args.quiet:
         print(f"recorded {f['written']} states to {args.out}")
     return 0

@@ -21,7 +21,7 @@ Entity layout (one entity per vector, SI units as published):
     sensors/<name>         every numeric field of ``sensors`` (q_cockpit_radps, nz_g, ...)
     controls/<name>        every numeric field of ``controls`` (elevator_rad, throttle)
     modes/eta, modes/eta_dot   N series each
-    modes/deflection       bar chart of eta (decimated, `bar_rate_hz`)
+    modes/deflection       bar chart of eta (decimated, `bar_rate_hz`, 10 Hz)
     world/airplane         Transform3D body -> NED (decimated, `pose_rate_hz`)
     world/airplane/outline static undeformed outline (body axes)
     world/airplane/elastic deformed outline, mode shapes x `exaggeration` (when given)
@@ -122,23 +122,12 @@ def _numeric_items(d: dict | None, prefix: str = ""):
             yield from _numeric_items(v, key + ".")
 
 
-def _finite_state(state: dict) -> bool:
-    """True when every numeric leaf of a state is finite (we never record NaN/Inf)."""
-    for v in state.values():
-        if isinstance(v, float) and not math.isfinite(v):
-            return False
-        if isinstance(v, list) and not all(math.isfinite(x) for x in v if isinstance(x, float)):
-            return False
-        if isinstance(v, dict) and not all(math.isfinite(x) for x in v.values() if isinstance(x, float)):
-            return False
-    return True
-
-
 class _Column:
-    """A bounded, preallocated (capacity, width) float buffer for one entity."""
+    """A bounded, preallocated (capacity, width) float buffer for one entity, with a per-row presence mask."""
 
     def __init__(self, capacity: int, width: int):
-        self.data = np.empty((capacity, width))
+        self.data = np.zeros((capacity, width))
+        self.present = np.zeros(capacity, dtype=bool)
         self.width = width
 
 
@@ -147,7 +136,7 @@ class StateLogger:
 
     def __init__(self, rec: rr.RecordingStream, *, outline: Outline | None = None,
                  exaggeration: float = 20.0, flush_period_s: float = 0.05, capacity: int = 2048,
-                 pose_rate_hz: float = 50.0, bar_rate_hz: float = 20.0, trail_rate_hz: float = 10.0,
+                 pose_rate_hz: float = 50.0, bar_rate_hz: float = 10.0, trail_rate_hz: float = 10.0,
                  flush_timeout_s: float = 1.0, clock=time.monotonic):
         self.rec = rec
         self.outline = outline
@@ -170,6 +159,7 @@ class StateLogger:
         self.received = 0
         self.written = 0
         self.rejected_nonfinite = 0
+        self.rejected_malformed = 0
         self.seq_gaps = 0
         self.missing_seq = 0
         self.flushes = 0
@@ -187,6 +177,8 @@ class StateLogger:
         for entity, _, names in _ARRAYS:
             rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)  # NED: z down
+        rec.log("world/trajectory", rr.Points3D.from_fields(radii=rr.Radius.ui_points(2.5), colors=[80, 170, 255]),
+                static=True)
         if self.outline is not None:
             rec.log("world/airplane/outline",
                     rr.LineStrips3D(self.outline.segments(self.outline.points_m[None]), colors=[120, 120, 120],
@@ -212,11 +204,6 @@ class StateLogger:
                 self.seq_gaps += 1
                 self.missing_seq += seq - self._last_seq - 1
             self._last_seq = seq
-        if not _finite_state(state):
-            if self.rejected_nonfinite == 0:
-                self.event(f"recorder: state seq={seq} has NaN/Inf values; such states are not recorded", "WARN")
-            self.rejected_nonfinite += 1
-            return
         t = float(state["t"])
         status = state.get("status")
         if status != self._last_status:
@@ -226,33 +213,43 @@ class StateLogger:
             self.flush()
         i = self._rows
         self._t[i] = t
-        for entity, fields, _ in _VECTORS:
-            self._put(entity, i, [state[f] for f in fields])
-        for entity, field, _ in _ARRAYS:
-            self._put(entity, i, state[field])
-        for group in ("sensors", "controls"):
-            for key, v in (state.get(group) or {}).items():
-                if isinstance(v, (int, float)) and not isinstance(v, bool):
-                    self._put(f"{group}/{key}", i, (v,))
-        eta = state.get("eta") or []
-        if self._n_modes is None:
-            self._n_modes = len(eta)
+        try:
+            for entity, fields, _ in _VECTORS:
+                self._put(entity, i, [state[f] for f in fields])
+            for entity, field, _ in _ARRAYS:
+                self._put(entity, i, state[field])
+            for group in ("sensors", "controls"):
+                for key, v in (state.get(group) or {}).items():
+                    if isinstance(v, (int, float)) and not isinstance(v, bool):
+                        self._put(f"{group}/{key}", i, (v,))
+            eta = state.get("eta") or []
+            if self._n_modes is None:
+                self._n_modes = len(eta)
+                if eta:
+                    self._log_mode_names(len(eta))
             if eta:
-                self._log_mode_names(len(eta))
-        if eta:
-            self._put("modes/eta", i, eta)
-            self._put("modes/eta_dot", i, state["eta_dot"])
+                self._put("modes/eta", i, eta)
+                self._put("modes/eta_dot", i, state["eta_dot"])
+        except (KeyError, TypeError, ValueError) as e:  # malformed message: drop the row, say so once
+            for col in self._cols.values():
+                col.present[i] = False
+            if self.rejected_malformed == 0:
+                self.event(f"recorder: malformed state seq={seq} ({type(e).__name__}: {e}); such states are skipped",
+                           "WARN")
+            self.rejected_malformed += 1
+            return
         self._rows += 1
-        self.last_t = t
+        if math.isfinite(t):
+            self.last_t = t
 
     def _put(self, entity: str, i: int, values) -> None:
         col = self._cols.get(entity)
         if col is None:
             col = self._cols[entity] = _Column(self.capacity, len(values))
-            col.data[:] = np.nan
         if len(values) != col.width:
             raise ValueError(f"{entity}: expected {col.width} values, got {len(values)}")
         col.data[i] = values
+        col.present[i] = True
 
     def diag(self, d: dict) -> None:
         """Numeric fields of a diag message as scalars at the latest sim time (or its own 't')."""
@@ -289,18 +286,25 @@ class StateLogger:
         n = self._rows
         if n:
             t = self._t[:n].copy()
-            self._log_decimated(t)
-            idx = [rr.TimeColumn(TIMELINE, duration=t)]
+            keep = np.isfinite(t)  # we never record NaN/Inf: a state with any is dropped whole
+            for col in self._cols.values():
+                keep &= ~col.present[:n] | np.isfinite(col.data[:n]).all(axis=1)
+            bad = int(n - keep.sum())
+            if bad:
+                if self.rejected_nonfinite == 0:
+                    self.event("recorder: states with NaN/Inf values arrived; such states are not recorded", "WARN")
+                self.rejected_nonfinite += bad
+            self._log_decimated(t, keep)
             for entity, col in self._cols.items():
-                data = col.data[:n]
-                ok = ~np.isnan(data[:, 0])  # sensors/controls absent in some rows
-                if ok.all():
-                    self.rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=data))
-                elif ok.any():
-                    self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t[ok])],
-                                          columns=rr.Scalars.columns(scalars=data[ok]))
-                col.data[:n] = np.nan
-            self.written += n
+                rows = keep & col.present[:n]
+                if rows.all():
+                    self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                                          columns=rr.Scalars.columns(scalars=col.data[:n]))
+                elif rows.any():
+                    self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
+                                          columns=rr.Scalars.columns(scalars=col.data[:n][rows]))
+                col.present[:n] = False
+            self.written += n - bad
             self._rows = 0
         if self.flush_timeout_s > 0:
             self.rec.flush(timeout_sec=self.flush_timeout_s)
@@ -312,40 +316,42 @@ class StateLogger:
         self.flush_s_max = max(self.flush_s_max, dt)
         self._last_flush_wall = self._clock()
 
-    def _pick(self, kind: str, t: np.ndarray) -> np.ndarray:
+    def _pick(self, kind: str, t: np.ndarray, keep: np.ndarray) -> np.ndarray:
         """Row indices at most one per decimation period of `kind` (sim time)."""
         period = self._decimate[kind]
         rows = []
         nxt = self._next_t[kind]
         for i, ti in enumerate(t):
+            if not keep[i]:
+                continue
             if ti >= nxt or ti < nxt - 2 * period:  # also restart after time jumps back (reset)
                 rows.append(i)
                 nxt = ti + period
         self._next_t[kind] = nxt
         return np.asarray(rows, dtype=int)
 
-    def _log_decimated(self, t: np.ndarray) -> None:
+    def _log_decimated(self, t: np.ndarray, keep: np.ndarray) -> None:
         pos = self._cols["position/ned"].data
         euler = self._cols["attitude/euler"].data
-        rows = self._pick("pose", t)
+        rows = self._pick("pose", t, keep)
         if rows.size:
             idx = [rr.TimeColumn(TIMELINE, duration=t[rows])]
             self.rec.send_columns("world/airplane", indexes=idx, columns=rr.Transform3D.columns(
                 translation=pos[rows], quaternion=euler_to_quat_xyzw(euler[rows])))
             eta_col = self._cols.get("modes/eta")
             o = self.outline
-            if o is not None and o.mode_shapes_m is not None and eta_col is not None:
+            if o is not None and o.mode_shapes_m is not None and eta_col is not None and eta_col.present[rows].all():
                 pts = o.deformed(eta_col.data[rows], self.exaggeration)
                 self.rec.send_columns("world/airplane/elastic", indexes=idx, columns=rr.LineStrips3D.columns(
                     strips=o.segments(pts), colors=np.tile([255, 140, 0, 255], (rows.size * len(o.lines), 1))
                 ).partition([len(o.lines)] * rows.size))
-        rows = self._pick("trail", t)
+        rows = self._pick("trail", t, keep)
         if rows.size:
             self.rec.send_columns("world/trajectory", indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
                                   columns=rr.Points3D.columns(positions=pos[rows]))
         eta_col = self._cols.get("modes/eta")
         if eta_col is not None:
-            for i in self._pick("bar", t):  # BarChart takes one 1-D tensor per log call
+            for i in self._pick("bar", t, keep & eta_col.present[:len(t)]):  # one 1-D tensor per log call
                 self.rec.set_time(TIMELINE, duration=float(t[i]))
                 self.rec.log("modes/deflection", rr.BarChart(eta_col.data[i].copy(), abscissa=self._mode_numbers))
 
@@ -357,6 +363,7 @@ class StateLogger:
     def figures(self) -> dict:
         return {
             "received": self.received, "written": self.written, "rejected_nonfinite": self.rejected_nonfinite,
+            "rejected_malformed": self.rejected_malformed,
             "seq_gaps": self.seq_gaps, "missing_seq": self.missing_seq, "flushes": self.flushes,
             "flush_ms_mean": 1e3 * self.flush_s_total / max(self.flushes, 1), "flush_ms_max": 1e3 * self.flush_s_max,
         }

@@ -105,11 +105,12 @@ def test_decimated_3d_and_bars(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for chunk in rr.chunk.RrdReader(str(path)).stream():
-            counts[chunk.entity_path] = counts.get(chunk.entity_path, 0) + chunk.num_rows
+            if not chunk.is_static:
+                counts[chunk.entity_path] = counts.get(chunk.entity_path, 0) + chunk.num_rows
     assert counts["/world/airplane"] == 50  # 50 Hz pose
     assert counts["/world/airplane/elastic"] == 50
     assert counts["/world/trajectory"] == 10  # 10 Hz trail
-    assert counts["/modes/deflection"] == 20  # 20 Hz bars
+    assert counts["/modes/deflection"] == 10  # 10 Hz bars
 
 
 def test_nonfinite_states_are_not_recorded(tmp_path):
@@ -118,12 +119,15 @@ def test_nonfinite_states_are_not_recorded(tmp_path):
     states[50]["alpha_rad"] = float("nan")
     states[60]["eta"][2] = float("inf")
     states[70]["sensors"]["nz_g"] = float("-inf")
+    del states[80]["alpha_rad"]  # malformed: skipped too, never half-written
+    states[90]["eta"] = ["x", 0, 0, 0]
     logger = record(path, states)
     assert logger.rejected_nonfinite == 3
+    assert logger.rejected_malformed == 2
     for entity, (t, v) in read_scalars(path).items():
         assert np.isfinite(v).all(), entity
         if not entity.startswith("diag/"):
-            assert len(t) == 197, entity
+            assert len(t) == 195, entity
 
 
 def test_time_based_flush_bounds_loss(tmp_path):
