@@ -30,6 +30,9 @@ import uuid
 
 import numpy as np
 
+# Child processes run this very source tree, whatever `flexflight` is installed.
+SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
 TARGET_RATE_TOL = 1e-3  # achieved rate equals --rate to 0.1 %
 TARGET_CMD_P50_S = 2e-3
 
@@ -62,7 +65,9 @@ def run(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------ baseline
 def _run_baseline(seconds: float) -> dict:
     code = f"from server.bench_server import baseline_child; baseline_child({seconds!r})"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=seconds * 3 + 30)
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=SOURCE_ROOT, capture_output=True, text=True, timeout=seconds * 3 + 30
+    )
     if out.returncode != 0:
         raise RuntimeError(f"baseline failed: {out.stderr}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -129,7 +134,9 @@ def _run_server_bench(args: argparse.Namespace) -> dict:
     if args.vehicle:
         argv += ["--vehicle", args.vehicle]
     t_launch = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    proc = subprocess.Popen(
+        argv, cwd=SOURCE_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     try:
         client = Client(connect=[endpoint], prefix=prefix, name=name, timeout_s=60.0)
         try:

@@ -60,8 +60,9 @@ def test_cmd_starts_and_publishes_with_a_cache_warmed_like_the_build(tmp_path):
     ins = dockerfile_instructions()
     cmd = json.loads(next(a for w, a in ins if w == "CMD"))
     cmd = [a.replace("tcp/0.0.0.0:7447", "{endpoint}") for a in cmd]
-    if cmd[0] == "flexflight" and shutil.which("flexflight") is None:
-        cmd = [sys.executable, "-m", "server.cli", *cmd[1:]]
+    assert cmd[0] == "flexflight"
+    # The entry point, run from this tree (an installed `flexflight` may be another checkout).
+    cmd = [sys.executable, "-m", "server.cli", *cmd[1:]]
     env = {"NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     os.makedirs(env["NUMBA_CACHE_DIR"])
 
