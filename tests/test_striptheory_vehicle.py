@@ -161,3 +161,18 @@ def test_flies_in_the_simulation(vehicle):
     assert sim.status_ok
     assert snap["omega_body_radps"][0] < -0.05  # rolls left
     assert abs(snap["eta"][1]) > 1e-4  # and excites the antisymmetric bending
+
+
+def test_flies_in_the_server(server_process):
+    """`flexflight serve --vehicle vehicles/straight_wing_elastic.yaml`: lockstep steps, aileron rolls it left."""
+    srv = server_process("--vehicle", str(VEHICLE), "--paused", name="straightwing")
+    with srv.client() as c:
+        info = c.info()
+        assert info["n_modes"] == 6 and len(info["modes"]) == 6
+        c.reset()
+        ref = c.step(500)
+        c.send_command(aileron_rad=math.radians(5.0))
+        s = c.step(500)
+    assert len(s["eta"]) == 6
+    assert s["omega_body_radps"][0] < ref["omega_body_radps"][0] - 0.05
+    assert abs(s["airspeed_mps"] - ref["airspeed_mps"]) < 1.0

@@ -1157,8 +1157,8 @@ geometry:
       - [-0.01222847, 0.0, 0.04850823]
 variants:
   elastic:
-    description: straight-wing elastic motor glider (AR 17.8) with a conventional tail, 6 free-free beam FE modes (elastic)
+    description: elastic airplane, 6 modes
   rigid:
-    description: 'straight-wing elastic motor glider (AR 17.8) with a conventional tail, 6 free-free beam FE modes (rigid: all eta = 0)'
+    description: rigid airplane (all eta = 0)
     rigid: true
 default_variant: elastic

@@ -262,8 +262,8 @@ def _vehicle_mapping(source, mass, reference, controls, static, rate, strips) ->
         if raw.get("default_variant") is not None:
             v["default_variant"] = raw["default_variant"]
     elif n_modes:
-        v["variants"] = {"elastic": {"description": f"{source.description} (elastic)"},
-                         "rigid": {"description": f"{source.description} (rigid: all eta = 0)", "rigid": True}}
+        v["variants"] = {"elastic": {"description": f"elastic airplane, {n_modes} modes"},
+                         "rigid": {"description": "rigid airplane (all eta = 0)", "rigid": True}}
         v["default_variant"] = "elastic"
     return v
 
