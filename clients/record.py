@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="rewrite a killed recording (no footer) as a complete file at --out, then exit")
     what = parser.add_argument_group("what to record")
     what.add_argument("--vehicle", metavar="FILE", help="vehicle YAML for the 3D outline (default: from the server)")
-    what.add_argument("--exaggerate", type=float, default=20.0,
+    what.add_argument("--exaggerate", type=float, default=5.0,
                       help="elastic deformation drawn x this factor (default %(default)s)")
     what.add_argument("--flush-ms", type=float, default=50.0, help="flush period (default %(default)s ms)")
     what.add_argument("--duration", type=float, help="stop after this many wall seconds")

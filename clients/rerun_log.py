@@ -5,9 +5,10 @@ and writes them to an explicit `rr.RecordingStream` on the ``sim_time``
 timeline.  Scalars are buffered per entity and written column-wise with
 `send_columns`, so a 1 kHz stream costs a few calls per flush instead of one
 `log` per sample.  A flush happens when the buffer spans `flush_period_s` of
-sim time, when `flush_period_s` of wall time has passed (see `poll`), or when
-the buffer is full: buffers are bounded, and a killed process loses at most
-one flush period of data.
+sim time (at most 5 times per period of wall time, for fast-clock servers),
+when `flush_period_s` of wall time has passed (see `poll`), or when the
+buffer is full: buffers are bounded, and a killed process loses at most one
+flush period of data (plus the flush in progress).
 
 Entity layout (one entity per vector, SI units as published):
 
@@ -142,6 +143,8 @@ class StateLogger:
         self.outline = outline
         self.exaggeration = float(exaggeration)
         self.flush_period_s = float(flush_period_s)
+        # Faster-than-real-time streams: no more than ~5 flushes per period of wall time (chunk overhead).
+        self.min_flush_interval_s = self.flush_period_s / 5
         self.capacity = int(capacity)
         self.flush_timeout_s = flush_timeout_s  # 0: do not wait for the sink (viewer-only streams)
         self._clock = clock
@@ -209,7 +212,9 @@ class StateLogger:
         if status != self._last_status:
             self.event(f"status: {status}", "WARN" if status in ("diverged", "fallback") else "INFO", t=t)
             self._last_status = status
-        if self._rows and (self._rows >= self.capacity or t - self._t[0] >= self.flush_period_s):
+        if self._rows and (self._rows >= self.capacity or (
+                t - self._t[0] >= self.flush_period_s
+                and self._clock() - self._last_flush_wall >= self.min_flush_interval_s)):
             self.flush()
         i = self._rows
         self._t[i] = t

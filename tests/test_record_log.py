@@ -137,13 +137,19 @@ def test_time_based_flush_bounds_loss(tmp_path):
     rec.set_sinks(rr.FileSink(str(path)))
     clock = [0.0]
     logger = StateLogger(rec, flush_period_s=0.05, clock=lambda: clock[0])
-    for k in range(120):
+    for k in range(120):  # real time: 1 ms of wall per state
+        clock[0] = k * 1e-3
         logger.add(make_state(k))
     assert logger.flushes == 2  # at t=0.05 and t=0.10 of sim time
-    assert not logger.poll()  # no wall time has passed
-    clock[0] = 0.06
+    assert not logger.poll()  # 19 ms since the last flush
+    clock[0] = 0.151
     assert logger.poll()  # idle stream: wall-time flush
     assert logger.written == 120
+    # a fast-clock stream (sim 100x wall) flushes at most every period/5 of wall time, full buffers aside
+    for k in range(120, 5120):
+        clock[0] = 0.151 + (k - 120) * 1e-5
+        logger.add(make_state(k))
+    assert logger.flushes <= 3 + 50e-3 / 10e-3 + 2
     rec.disconnect()
 
 
