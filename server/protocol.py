@@ -264,6 +264,28 @@ def encode(msg: dict[str, Any]) -> bytes:
         raise NonFiniteError(find_non_finite(msg) or "<unknown>") from None
 
 
+try:  # optional: ~10x faster than the stdlib encoder, which matters per step
+    import orjson as _orjson
+except ImportError:  # pragma: no cover - depends on the environment
+    _orjson = None
+
+
+def encode_state(msg: dict[str, Any]) -> bytes:
+    """`encode` for the per-step state message, fast when orjson is present.
+
+    orjson writes NaN/inf as null instead of failing, so any null beyond the
+    legitimate `cmd_id: null` sends the message through `encode`, which names
+    the non-finite field (or, if the null was a real None, encodes it right).
+    Both encoders write the shortest round-trip float repr: same values.
+    """
+    if _orjson is None:
+        return encode(msg)
+    out = _orjson.dumps(msg)
+    if out.count(b"null") != (msg.get("cmd_id", 0) is None):
+        return encode(msg)
+    return out
+
+
 def decode(payload: bytes | str) -> Any:
     """Parse a message the server sent (trusted: no validation)."""
     return json.loads(payload)

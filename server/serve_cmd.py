@@ -16,6 +16,7 @@ import json
 import signal
 import sys
 import time
+import traceback
 
 from server import protocol as P
 from server.realtime import DEFAULT_MAX_CATCHUP_S
@@ -128,14 +129,19 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
         flush=True,
     )
+    status = 0
     try:
         server.serve()
+    except Exception as e:  # a bug in the loop: say so on the bus, then exit non-zero
+        traceback.print_exc()
+        server.request_stop(f"internal error: {type(e).__name__}: {e}")
+        status = 1
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         for s, handler in previous.items():
             signal.signal(s, handler)
         server.close()
-    return 0
+    return status
 
 
 def _check_args(args: argparse.Namespace) -> str | None:

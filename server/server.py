@@ -204,7 +204,7 @@ class SimServer:
         self._since_publish = 0
         msg = P.state_message(self.seq, self.status, self.cmd_id, self.sim.snapshot())
         try:
-            payload = P.encode(msg)
+            payload = P.encode_state(msg)
         except P.NonFiniteError as e:
             if self.status != P.STATUS_DIVERGED:
                 self._diverge(f"non-finite value in {e.path}", publish=False)

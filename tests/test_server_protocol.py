@@ -128,3 +128,19 @@ def test_diag_message_fields_are_exact():
     assert msg["v"] == P.PROTOCOL_VERSION
     with pytest.raises(ValueError):
         P.diag_message(t=0)
+
+
+def test_state_encoding_fast_path_is_exact_and_never_emits_nan():
+    msg = P.state_message(3, P.STATUS_RUNNING, None, {"t": 0.1, "eta": [1 / 3, 2e-300, -0.0], "sensors": {"nz_g": 1.0}})
+    assert json.loads(P.encode_state(msg)) == json.loads(P.encode(msg)) == msg
+    msg["cmd_id"] = 12
+    assert json.loads(P.encode_state(msg)) == msg
+    msg["sensors"]["nz_g"] = math.nan
+    with pytest.raises(P.NonFiniteError, match="sensors.nz_g"):
+        P.encode_state(msg)
+    msg["cmd_id"] = None
+    msg["sensors"]["nz_g"] = -math.inf
+    with pytest.raises(P.NonFiniteError):
+        P.encode_state(msg)
+    msg["sensors"]["nz_g"] = None  # a real null elsewhere: still encoded, correctly
+    assert json.loads(P.encode_state(msg))["sensors"]["nz_g"] is None
