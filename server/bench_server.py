@@ -44,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cmd-period-ms", type=float, default=20.0, metavar="MS", help="time between commands")
     parser.add_argument("--baseline-s", type=float, default=5.0, metavar="S", help="platform baseline length")
     parser.add_argument("--vehicle", metavar="FILE", help="vehicle file (default: the baseline vehicle)")
+    parser.add_argument("--rt-priority", type=int, default=0, metavar="N", help="pass --rt-priority N to the server")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
 
 
@@ -133,6 +134,8 @@ def _run_server_bench(args: argparse.Namespace) -> dict:
             "--rate", str(args.rate), "--publish-every", str(args.publish_every)]
     if args.vehicle:
         argv += ["--vehicle", args.vehicle]
+    if args.rt_priority:
+        argv += ["--rt-priority", str(args.rt_priority)]
     t_launch = time.perf_counter()
     proc = subprocess.Popen(
         argv, cwd=SOURCE_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
@@ -251,7 +254,8 @@ def _measure(client, args, t_launch: float) -> dict:
 def _print_report(f: dict, args) -> None:
     b = f["baseline"]
     print()
-    print(f"flexflight bench-server: {f['duration_s']:g} s at {f['rate_hz']:g} Hz, publish every {args.publish_every}")
+    rt = f", SCHED_FIFO {args.rt_priority}" if args.rt_priority else ""
+    print(f"flexflight bench-server: {f['duration_s']:g} s at {f['rate_hz']:g} Hz, publish every {args.publish_every}{rt}")
     print("platform baseline (same run, separate process):")
     print(f"  spin loop {b['spin_s']:.1f} s: stalls >0.5 ms {b['spin_stalls_over_0p5ms']}, >1 ms {b['spin_stalls_over_1ms']}, "
           f">5 ms {b['spin_stalls_over_5ms']}, >100 ms {b['spin_stalls_over_100ms']}, max {b['spin_max_stall_ms']:.2f} ms")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
@@ -40,6 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--altitude-m", type=float, help="initial trim altitude (default: the vehicle's)")
     parser.add_argument("--mach", type=float, help="initial trim Mach number (default: the vehicle's)")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
+    parser.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run the server under SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE); 0 = normal scheduling",
+    )
     parser.add_argument(
         "--warm-cache",
         action="store_true",
@@ -110,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.paused:
         server.status = P.STATUS_PAUSED
+    if args.rt_priority:
+        _set_rt_priority(args.rt_priority)  # before open: zenoh's I/O threads inherit it
     try:
         server.open()
     except zenoh.ZError as e:
@@ -144,6 +154,16 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
+def _set_rt_priority(priority: int) -> None:
+    """SCHED_FIFO for this thread and the threads it starts: a loaded machine
+    then preempts the loop less.  The loop sleeps between steps, so it does not
+    starve the machine.  Without the privilege: a warning, normal scheduling."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as e:
+        print(f"flexflight serve: warning: --rt-priority {priority} not applied ({e}); normal scheduling", file=sys.stderr)
+
+
 def _check_args(args: argparse.Namespace) -> str | None:
     if not args.rate > 0 or args.rate > 1e6:
         return f"--rate must be in (0, 1e6] Hz, got {args.rate:g}"
@@ -153,6 +173,8 @@ def _check_args(args: argparse.Namespace) -> str | None:
         return f"--publish-every must be >= 1, got {args.publish_every}"
     if not args.max_catchup_ms * 1e-3 >= 1.0 / args.rate:
         return "--max-catchup-ms must be at least one step"
+    if not 0 <= args.rt_priority <= 99:
+        return f"--rt-priority must be in [0, 99], got {args.rt_priority}"
     if args.duration is not None and not args.duration > 0:
         return "--duration must be positive"
     return None
