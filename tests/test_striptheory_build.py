@@ -1,6 +1,5 @@
 """Source validation (clear one-line errors), the mean-axes check, the force resolution and the CLI."""
 
-import copy
 import math
 
 import numpy as np
@@ -189,4 +188,3 @@ def test_cli_builds_and_checks(tmp_path, capsys):
     out.write_text(out.read_text() + "# edited\n")
     assert cli_main(["build-vehicle", str(path), "-o", str(out), "--check"]) == 1
     assert "out of date" in capsys.readouterr().err
-    _ = copy  # (keeps the import list honest for mutations above)

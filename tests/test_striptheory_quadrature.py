@@ -29,8 +29,6 @@ def test_exact_for_quadratics_on_any_stations(n):
     s[0], s[-1] = 0.0, 3.0
     f = 1.0 - 2.0 * s + 0.7 * s**2
     exact = 3.0 - 9.0 + 0.7 * 9.0
-    if n == 1:
-        return
     assert quadrature.integrate(f, s) == pytest.approx(exact, rel=1e-12)
 
 
