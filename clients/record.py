@@ -158,8 +158,8 @@ def run(args) -> int:
         if not args.out:
             print("flexflight record: --repair needs --out FIXED.rrd", file=sys.stderr)
             return 2
-        n = rerun_log.repair(args.repair, args.out)
-        print(f"repaired {args.repair} -> {args.out}: {n} chunks, footer written")
+        how = rerun_log.repair(args.repair, args.out)
+        print(f"repaired {args.repair} -> {args.out} ({how}); footer written")
         return 0
     if not (args.out or args.spawn or args.viewer_url):
         print("flexflight record: give --out FILE.rrd, --spawn or --viewer-url", file=sys.stderr)

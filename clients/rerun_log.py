@@ -33,7 +33,10 @@ Entity layout (one entity per vector, SI units as published):
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import tempfile
 import time
 from dataclasses import dataclass
 
@@ -417,6 +420,51 @@ def blueprint(n_modes: int, exaggeration: float, has_shapes: bool, with_3d: bool
 # ---- reading back (tests, plots, repair) ---------------------------------
 
 
+_RRD_HEADER = 12  # "RRF2", version, options
+_FRAME_HEADER = 16  # kind: u64 LE, payload length: u64 LE
+_FOOTER_TRAILER = 32  # after the footer frame: offset, length, crc, "RRF2FOOT", version
+
+
+def complete_length(path) -> tuple[int, int]:
+    """(bytes of whole frames, file size) of an .rrd: a recorder killed mid-write leaves a torn last frame."""
+    import struct
+
+    size = os.path.getsize(path)
+    with open(path, "rb") as f:
+        if f.read(4) != b"RRF2":
+            raise ValueError(f"{path}: not an .rrd file")
+        pos = _RRD_HEADER
+        while pos + _FRAME_HEADER <= size:
+            f.seek(pos)
+            _, length = struct.unpack("<QQ", f.read(_FRAME_HEADER))
+            if pos + _FRAME_HEADER + length > size:
+                break
+            pos += _FRAME_HEADER + length
+        if size - pos == _FOOTER_TRAILER:  # a complete file: footer frame, then the fixed trailer
+            f.seek(size - 12)
+            if f.read(8) == b"RRF2FOOT":
+                return size, size
+    return pos, size
+
+
+@contextlib.contextmanager
+def readable(path):
+    """The path itself, or a temporary copy without the torn last frame (the SDK reader rejects those)."""
+    end, size = complete_length(path)
+    if end == size:
+        yield str(path)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = os.path.join(tmp, "whole_frames.rrd")
+        with open(path, "rb") as src, open(copy, "wb") as dst:
+            remaining = end
+            while remaining:
+                chunk = src.read(min(remaining, 1 << 22))
+                dst.write(chunk)
+                remaining -= len(chunk)
+        yield copy
+
+
 def read_scalars(path, entities: list[str] | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Scalar entities of an .rrd as {entity: (t_s (rows,), values (rows, width))}, sorted by sim time.
 
@@ -425,9 +473,9 @@ def read_scalars(path, entities: list[str] | None = None) -> dict[str, tuple[np.
     """
     import warnings
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), readable(path) as whole:
         warnings.simplefilter("ignore")  # "no footer" on a killed file is expected here
-        reader = rr.chunk.RrdReader(str(path))
+        reader = rr.chunk.RrdReader(whole)
         parts: dict[str, list] = {}
         for chunk in reader.stream():
             rb = chunk.to_record_batch()
@@ -454,21 +502,34 @@ def entity_paths(path) -> set[str]:
     """Every entity path in an .rrd (without the leading slash)."""
     import warnings
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), readable(path) as whole:
         warnings.simplefilter("ignore")
-        return {c.entity_path.lstrip("/") for c in rr.chunk.RrdReader(str(path)).stream()}
+        return {c.entity_path.lstrip("/") for c in rr.chunk.RrdReader(whole).stream()}
 
 
-def repair(src, dst) -> int:
-    """Rewrite a (possibly killed, footer-less) .rrd into a complete one with a footer; returns chunk count."""
+def repair(src, dst) -> str:
+    """Rewrite a killed recording (no footer, maybe a torn last frame) as a complete, compacted file.
+
+    Uses `rerun rrd optimize` (keeps the blueprint, adds the footer, merges the
+    small chunks); falls back to the SDK's chunk stream (recording only).
+    Returns a one-line description.
+    """
+    import subprocess
+    import sys
     import warnings
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        reader = rr.chunk.RrdReader(str(src))
-        stores = reader.recordings()
-        if not stores:
-            raise ValueError(f"{src}: no recording in file")
-        store = reader.stream().collect()
-        store.write_rrd(str(dst), application_id=stores[0].application_id, recording_id=stores[0].recording_id)
-        return len(store)
+    end, size = complete_length(src)
+    with readable(src) as whole:
+        proc = subprocess.run([sys.executable, "-m", "rerun", "rrd", "optimize", whole, "-o", str(dst)],
+                              capture_output=True, text=True)
+        how = "rerun rrd optimize"
+        if proc.returncode != 0:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                reader = rr.chunk.RrdReader(whole)
+                store = reader.recordings()[0]
+                reader.stream().write_rrd(str(dst), application_id=store.application_id,
+                                          recording_id=store.recording_id)
+            how = "SDK chunk stream (blueprint not kept)"
+    torn = f", dropped a torn last frame of {size - end} bytes" if end < size else ""
+    return f"{how}{torn}"

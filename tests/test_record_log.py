@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -100,8 +101,6 @@ def test_decimated_3d_and_bars(tmp_path):
     path = tmp_path / "run.rrd"
     record(path, [make_state(k) for k in range(1000)])  # 1 s at 1 kHz
     counts = {}
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for chunk in rr.chunk.RrdReader(str(path)).stream():
@@ -207,3 +206,32 @@ def test_benchmark_logger_throughput(tmp_path, n):
     print(f"\nlogger: {n / dt:.0f} states/s; {f['flushes']} flushes, mean {f['flush_ms_mean']:.2f} ms, "
           f"max {f['flush_ms_max']:.1f} ms; {os.path.getsize(tmp_path / 'bench.rrd') / n:.0f} bytes/state")
     assert logger.written == n
+
+
+def test_torn_last_frame_is_dropped_and_repaired(tmp_path):
+    """SIGKILL can land inside a write: the reader and --repair keep every whole frame."""
+    path = tmp_path / "run.rrd"
+    record(path, [make_state(k) for k in range(1000)])
+    full = read_scalars(path)["flight/airspeed"][0]
+    data = path.read_bytes()
+    end, size = rerun_log.complete_length(path)
+    assert end == size
+    torn = tmp_path / "torn.rrd"
+    frames, pos = [], 12  # frame starts (12-byte file header, 16-byte frame headers)
+    while pos < end - 32:
+        frames.append(pos)
+        pos += 16 + int.from_bytes(data[pos + 8:pos + 16], "little")
+    cut = frames[len(frames) // 2] + 100  # inside a frame in the middle of the data
+    torn.write_bytes(data[:cut])
+    end, size = rerun_log.complete_length(torn)
+    assert end < size
+    t = read_scalars(torn)["flight/airspeed"][0]
+    assert 0 < len(t) < len(full)
+    np.testing.assert_array_equal(t, full[: len(t)])  # a prefix of the data, nothing invented
+    fixed = tmp_path / "fixed.rrd"
+    assert "torn last frame" in rerun_log.repair(torn, fixed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = rr.chunk.RrdReader(str(fixed))
+        assert reader.store() is not None and reader.blueprints()  # footer written, blueprint kept
+    np.testing.assert_array_equal(read_scalars(fixed)["flight/airspeed"][0], t)
