@@ -5,8 +5,8 @@ queries into bounded ring channels in its own threads, without running any
 Python; the loop thread polls those channels at step boundaries.  So every
 command is read inside the step that applies it, no lock guards the
 simulation, and a flood of messages costs zenoh ring slots, not loop time.
-The state publisher uses CongestionControl.DROP, so a slow subscriber can
-never block the loop.
+Every publisher uses CongestionControl.DROP, so a slow subscriber can never
+block the loop.
 
 Statuses: running (paced steps), paused (lockstep via ctl/step), diverged
 (frozen at the last good state until reset/trim), fallback (reserved for
@@ -98,10 +98,11 @@ class SimServer:
             priority=STATE_PRIORITY,
             express=False,  # batch under back-pressure (a catch-up burst), sent at once when idle
         )
-        self.diag_pub = s.declare_publisher(self.keys.diag, encoding=json_enc, priority=zenoh.Priority.DATA)
-        self.event_pub = s.declare_publisher(
-            self.keys.event, encoding=json_enc, congestion_control=zenoh.CongestionControl.BLOCK
-        )
+        # Diag and events too: DROP, never BLOCK -- a stuck subscriber must not
+        # stall the loop (they are a few messages a second; queues rarely fill).
+        drop = zenoh.CongestionControl.DROP
+        self.diag_pub = s.declare_publisher(self.keys.diag, encoding=json_enc, congestion_control=drop)
+        self.event_pub = s.declare_publisher(self.keys.event, encoding=json_enc, congestion_control=drop)
         self.cmd_sub = s.declare_subscriber(self.keys.cmd, zenoh.handlers.RingChannel(CMD_QUEUE))
         self.ctl_queryable = s.declare_queryable(f"{self.keys.base}/ctl/*", zenoh.handlers.RingChannel(QUERY_QUEUE))
         self.info_queryable = s.declare_queryable(self.keys.info, zenoh.handlers.RingChannel(QUERY_QUEUE))
