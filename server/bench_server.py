@@ -1,7 +1,8 @@
 """`flexflight bench-server`: the real server loop, measured over zenoh (prints figures).
 
 Runs a platform baseline first (a bare spin loop's stalls and a 1 kHz sleep
-loop's lateness, in their own process), then starts `flexflight serve` as a
+loop's lateness, in their own process) and a 1 kHz sleep probe beside the
+server for the whole run (the machine's stalls at the same time), then starts `flexflight serve` as a
 separate process on a free loopback port and, from this process:
 
 - subscribes to every state: inter-arrival p50/p99/max and lost messages
@@ -72,6 +73,37 @@ def _run_baseline(seconds: float) -> dict:
     if out.returncode != 0:
         raise RuntimeError(f"baseline failed: {out.stderr}")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def probe_child(seconds: float) -> None:
+    """A bare 1 kHz sleep loop beside the server: how late the platform wakes a
+    process up at the same time (stalls it suffers are the machine's, not ours)."""
+    now = time.perf_counter
+    late = []
+    t0 = now()
+    k = 1
+    while now() - t0 < seconds:
+        due = t0 + k * 1e-3
+        d = due - now()
+        if d > 0:
+            time.sleep(d)
+        late.append(now() - due)
+        k = max(k + 1, int((now() - t0) / 1e-3))  # no catch-up burst: measure each wake-up
+    a = np.array(late)
+    print(json.dumps({
+        "probe_s": seconds,
+        "probe_late_p50_ms": float(np.percentile(a, 50) * 1e3),
+        "probe_late_p99_ms": float(np.percentile(a, 99) * 1e3),
+        "probe_late_max_ms": float(a.max() * 1e3),
+        "probe_late_over_5ms": int(_excursions(a, 5e-3)),
+        "probe_late_over_100ms": int(_excursions(a, 0.1)),
+    }))
+
+
+def _excursions(late: np.ndarray, threshold: float) -> int:
+    """Number of separate episodes above threshold."""
+    above = late > threshold
+    return int(np.sum(above[1:] & ~above[:-1]) + (1 if above.size and above[0] else 0))
 
 
 def baseline_child(seconds: float) -> None:
@@ -194,6 +226,10 @@ def _measure(client, args, t_launch: float) -> dict:
     trim_el = client.subscribe_state().wait_latest(5.0)["controls"]["elevator_rad"]
     time.sleep(1.5)  # let start-up transients (first diag window, JIT-free but cold caches) pass
 
+    probe = subprocess.Popen(
+        [sys.executable, "-c", f"from server.bench_server import probe_child; probe_child({args.duration + 1.0!r})"],
+        cwd=SOURCE_ROOT, stdout=subprocess.PIPE, text=True,
+    )
     recording.set()
     t_end = now() + args.duration
     period = args.cmd_period_ms / 1e3
@@ -209,6 +245,8 @@ def _measure(client, args, t_launch: float) -> dict:
         time.sleep(period)
     time.sleep(1.2)  # the last diag window and the last echoes
     recording.clear()
+    probe_out, _ = probe.communicate(timeout=60)
+    probe_figures = json.loads(probe_out.strip().splitlines()[-1])
     sub.undeclare()
     diag_stream.close()
 
@@ -248,6 +286,7 @@ def _measure(client, args, t_launch: float) -> dict:
         "cmd_to_state_p99_ms": float(np.percentile(lat, 99) * 1e3),
         "cmd_to_state_max_ms": float(lat.max() * 1e3),
         "cmds_rejected": sum(d1["cmds_rejected"].values()),
+        "probe": probe_figures,
     }
 
 
@@ -261,6 +300,10 @@ def _print_report(f: dict, args) -> None:
           f">5 ms {b['spin_stalls_over_5ms']}, >100 ms {b['spin_stalls_over_100ms']}, max {b['spin_max_stall_ms']:.2f} ms")
     print(f"  1 kHz sleep loop lateness: p50 {b['sleep_late_p50_ms']:.3f} ms, p99 {b['sleep_late_p99_ms']:.3f} ms, "
           f"max {b['sleep_late_max_ms']:.2f} ms")
+    p = f["probe"]
+    print(f"  concurrent 1 kHz sleep probe ({p['probe_s']:.0f} s, beside the server): late p50 {p['probe_late_p50_ms']:.3f} ms, "
+          f"p99 {p['probe_late_p99_ms']:.3f} ms, max {p['probe_late_max_ms']:.1f} ms; "
+          f"episodes >5 ms {p['probe_late_over_5ms']}, >100 ms {p['probe_late_over_100ms']}")
     print("server:")
     print(f"  ready (launch -> first state)  {f['ready_s']:.2f} s")
     print(f"  achieved step rate             {f['achieved_rate_hz']:.3f} Hz ({f['achieved_rate_error'] * 100:+.4f} %)")
