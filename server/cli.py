@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "script": ("clients.script", "fly a scripted maneuver file against a server"),
     "record": ("clients.record", "record a server's stream to a Rerun recording"),
     "build-vehicle": ("server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
+    "gen-secure-config": ("server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 
 

@@ -64,6 +64,12 @@ def add_network_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="zenoh endpoint to connect to, repeatable")
     parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
+    parser.add_argument(
+        "--secure",
+        action="store_true",
+        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
+        "with default deny (see docs/security.md; `flexflight gen-secure-config` writes one)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -90,6 +96,15 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ZenohConfigError) as e:
         print(f"flexflight serve: {e}", file=sys.stderr)
         return 2
+    if getattr(args, "secure", False):  # issue 6: who may command
+        from server.security import SecurityConfigError, require_secure
+
+        try:
+            for warning in require_secure(zconfig, args.zenoh_config, keys):
+                print(f"flexflight serve: warning: {warning}", file=sys.stderr)
+        except SecurityConfigError as e:
+            print(f"flexflight serve: {e}", file=sys.stderr)
+            return 2
 
     from server.sim import Simulation
 

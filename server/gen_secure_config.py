@@ -1,0 +1,353 @@
+"""`flexflight gen-secure-config`: zenoh configs for `serve --secure`, fresh credentials.
+
+    flexflight gen-secure-config --out secure/                 # tcp/127.0.0.1:7447, user/password + ACL
+    flexflight gen-secure-config --out secure/ --tls           # + mutual TLS on tls/127.0.0.1:7447
+    flexflight serve --secure --zenoh-config secure/server.json5
+    flexflight pilot --zenoh-config secure/pilot.json5
+    flexflight record --zenoh-config secure/observer.json5 ...
+
+Writes into --out (created 0700; every file holding a secret 0600):
+
+    credentials.txt                 user:password dictionary the server checks (pilot, observer)
+    server.json5                    peer: listen, dictionary, ACL deny-by-default, own credentials
+    pilot.json5, observer.json5     client: connect, that role's credentials
+
+and with --tls a throw-away CA plus one certificate each (ECDSA P-256,
+PKCS#8 keys): ca.pem, ca-key.pem, server.pem, server-key.pem, pilot.pem,
+pilot-key.pem, observer.pem, observer-key.pem.  Certificates come from the
+`cryptography` package if it is importable, else the `openssl` command
+(--tls-backend picks one).  Passwords are `secrets.token_urlsafe(24)`
+(192 random bits).  Paths inside the configs are absolute.
+
+The ACL names the keys of one server, P = {prefix}/{name}: pass the same
+--prefix/--name as to `serve` (defaults: flexflight/waszak_schmidt_b1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import ipaddress
+import os
+import secrets
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from server import protocol as P
+from server import security as S
+
+DEFAULT_NAME = "waszak_schmidt_b1"  # the baseline vehicle's key name
+DEFAULT_TLS_ENDPOINT = "tls/127.0.0.1:7447"
+CERT_DAYS = 365
+CLIENT_ROLES = ("pilot", "observer")
+SECRET_FILES = ("credentials.txt", "server.json5", "pilot.json5", "observer.json5")
+TLS_FILES = ("ca.pem", "ca-key.pem") + tuple(f"{r}{s}" for r in S.ROLES for s in (".pem", "-key.pem"))
+
+
+class GenerateError(RuntimeError):
+    pass
+
+
+# ---------------------------------------------------------------- credentials
+def fresh_credentials() -> dict[str, S.Credentials]:
+    return {role: S.Credentials(S.DEFAULT_USERS[role], secrets.token_urlsafe(24)) for role in S.ROLES}
+
+
+def example_credentials() -> dict[str, S.Credentials]:
+    """The shipped examples' placeholders: public, refused by --secure."""
+    return {role: S.Credentials(S.DEFAULT_USERS[role], f"{S.EXAMPLE_MARKER}-{role}-password") for role in S.ROLES}
+
+
+# ---------------------------------------------------------------- configs
+def render(
+    keys: P.Keys,
+    creds: dict[str, S.Credentials],
+    dir_ref: str,
+    listen: list[str],
+    connect: list[str],
+    tls: bool,
+    header: str,
+) -> dict[str, str]:
+    """File name -> text of the dictionary and the three configs (paths under dir_ref)."""
+
+    def path(name: str) -> str:
+        return f"{dir_ref}/{name}" if dir_ref else name
+
+    def tls_files(role: str) -> S.TlsFiles | None:
+        if not tls:
+            return None
+        return S.TlsFiles(path("ca.pem"), path(f"{role}.pem"), path(f"{role}-key.pem"), S.DEFAULT_USERS[role])
+
+    cert_names = (lambda role: [S.DEFAULT_USERS[role]]) if tls else (lambda role: None)
+    server = S.server_config_dict(
+        keys,
+        creds["server"],
+        path("credentials.txt"),
+        listen,
+        pilot_users=[creds["pilot"].user],
+        observer_users=[creds["observer"].user],
+        tls=tls_files("server"),
+        pilot_cert_names=cert_names("pilot"),
+        observer_cert_names=cert_names("observer"),
+    )
+    what = f"for the server {keys.base}"
+    files = {
+        "credentials.txt": S.dictionary_text([creds["pilot"], creds["observer"]]),
+        "server.json5": S.to_json5(server, f"{header}\nflexflight serve --secure --zenoh-config: {what}"),
+    }
+    for role in CLIENT_ROLES:
+        config = S.client_config_dict(creds[role], connect, tls=tls_files(role))
+        files[f"{role}.json5"] = S.to_json5(config, f"{header}\n{role} client {what} (--zenoh-config)")
+    return files
+
+
+def _write(path: Path, text: str | bytes, secret: bool) -> None:
+    data = text.encode() if isinstance(text, str) else text
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600 if secret else 0o644)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    os.chmod(path, 0o600 if secret else 0o644)  # an existing file keeps its mode otherwise
+
+
+def generate(
+    out: str | Path,
+    keys: P.Keys,
+    listen: list[str],
+    connect: list[str] | None = None,
+    *,
+    tls: bool = False,
+    tls_backend: str = "auto",
+    hostnames: list[str] | None = None,
+    days: int = CERT_DAYS,
+    force: bool = False,
+) -> list[Path]:
+    """Write a fresh set into out; returns the files written."""
+    out = Path(out).resolve()
+    names = list(SECRET_FILES) + (list(TLS_FILES) if tls else [])
+    existing = [n for n in names if (out / n).exists()]
+    if existing and not force:
+        raise GenerateError(f"{out} already holds {', '.join(existing)}; pass --force to replace them")
+    backend = pick_backend(tls_backend) if tls else None
+    out.mkdir(parents=True, exist_ok=True, mode=0o700)
+    creds = fresh_credentials()
+    header = "Generated by `flexflight gen-secure-config`: fresh credentials, keep this file private."
+    files = render(keys, creds, str(out), listen, connect or listen, tls, header)
+    for name, text in files.items():
+        _write(out / name, text, secret=True)
+    if tls:
+        pems = make_certificates(backend, hostnames or default_hostnames(listen), days)
+        for name, data in pems.items():
+            _write(out / name, data, secret=name.endswith("-key.pem"))
+    return [out / n for n in names]
+
+
+# ---------------------------------------------------------------- certificates
+def default_hostnames(listen: list[str]) -> list[str]:
+    """Names the server certificate must carry: localhost, 127.0.0.1 and each listen host."""
+    names = ["localhost", "127.0.0.1"]
+    for endpoint in listen:
+        host = endpoint.split("/", 1)[-1].rsplit(":", 1)[0].strip("[]")
+        if host and host not in names and host not in ("0.0.0.0", "::"):
+            names.append(host)
+    return names
+
+
+def pick_backend(choice: str) -> str:
+    have_crypto = _have_cryptography()
+    have_openssl = shutil.which("openssl") is not None
+    if choice == "auto":
+        if have_crypto:
+            return "cryptography"
+        if have_openssl:
+            return "openssl"
+        raise GenerateError("--tls needs the `cryptography` package (pip install cryptography) or the `openssl` command")
+    if choice == "cryptography" and not have_crypto:
+        raise GenerateError("--tls-backend cryptography: the `cryptography` package is not installed")
+    if choice == "openssl" and not have_openssl:
+        raise GenerateError("--tls-backend openssl: no `openssl` command on PATH")
+    return choice
+
+
+def _have_cryptography() -> bool:
+    try:
+        import cryptography.x509  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def make_certificates(backend: str, hostnames: list[str], days: int = CERT_DAYS) -> dict[str, bytes]:
+    """A CA and one certificate per role (server: serverAuth + SANs; clients: clientAuth, CN = user name)."""
+    if backend == "cryptography":
+        return _certs_cryptography(hostnames, days)
+    return _certs_openssl(hostnames, days)
+
+
+def _certs_cryptography(hostnames: list[str], days: int) -> dict[str, bytes]:
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
+
+    now = datetime.datetime.now(datetime.timezone.utc)
+
+    def pem_key(key) -> bytes:
+        return key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
+
+    def name(cn: str) -> x509.Name:
+        return x509.Name([x509.NameAttribute(NameOID.ORGANIZATION_NAME, "flexflight"), x509.NameAttribute(NameOID.COMMON_NAME, cn)])
+
+    ca_key = ec.generate_private_key(ec.SECP256R1())
+    ca_name = name("flexflight throw-away CA")
+    ca = (
+        x509.CertificateBuilder()
+        .subject_name(ca_name)
+        .issuer_name(ca_name)
+        .public_key(ca_key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now - datetime.timedelta(minutes=5))
+        .not_valid_after(now + datetime.timedelta(days=days))
+        .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
+        .add_extension(
+            x509.KeyUsage(False, False, False, False, False, True, True, False, False), critical=True
+        )  # key_cert_sign, crl_sign
+        .add_extension(x509.SubjectKeyIdentifier.from_public_key(ca_key.public_key()), critical=False)
+        .sign(ca_key, hashes.SHA256())
+    )
+    out = {"ca.pem": ca.public_bytes(serialization.Encoding.PEM), "ca-key.pem": pem_key(ca_key)}
+    for role in S.ROLES:
+        cn = S.DEFAULT_USERS[role]
+        key = ec.generate_private_key(ec.SECP256R1())
+        if role == "server":
+            sans = [_san_cryptography(x509, h) for h in hostnames]
+            usage = ExtendedKeyUsageOID.SERVER_AUTH
+        else:
+            sans = [x509.DNSName(cn)]
+            usage = ExtendedKeyUsageOID.CLIENT_AUTH
+        cert = (
+            x509.CertificateBuilder()
+            .subject_name(name(cn))
+            .issuer_name(ca_name)
+            .public_key(key.public_key())
+            .serial_number(x509.random_serial_number())
+            .not_valid_before(now - datetime.timedelta(minutes=5))
+            .not_valid_after(now + datetime.timedelta(days=days))
+            .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+            .add_extension(x509.KeyUsage(True, False, False, False, False, False, False, False, False), critical=True)
+            .add_extension(x509.ExtendedKeyUsage([usage]), critical=False)
+            .add_extension(x509.SubjectAlternativeName(sans), critical=False)
+            .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(ca_key.public_key()), critical=False)
+            .sign(ca_key, hashes.SHA256())
+        )
+        out[f"{role}.pem"] = cert.public_bytes(serialization.Encoding.PEM)
+        out[f"{role}-key.pem"] = pem_key(key)
+    return out
+
+
+def _san_cryptography(x509, host: str):
+    try:
+        return x509.IPAddress(ipaddress.ip_address(host))
+    except ValueError:
+        return x509.DNSName(host)
+
+
+def _san_openssl(host: str) -> str:
+    try:
+        ipaddress.ip_address(host)
+        return f"IP:{host}"
+    except ValueError:
+        return f"DNS:{host}"
+
+
+def _openssl(*args: str, cwd: str) -> None:
+    proc = subprocess.run(["openssl", *args], cwd=cwd, capture_output=True, text=True, timeout=60)
+    if proc.returncode != 0:
+        raise GenerateError(f"openssl {args[0]} failed: {proc.stderr.strip()[-300:]}")
+
+
+def _certs_openssl(hostnames: list[str], days: int) -> dict[str, bytes]:
+    with tempfile.TemporaryDirectory(prefix="flexflight-tls-") as tmp:
+        ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes"]
+        _openssl(
+            "req", "-x509", *ec, "-keyout", "ca-key.pem", "-out", "ca.pem", "-days", str(days),
+            "-subj", "/O=flexflight/CN=flexflight throw-away CA",
+            "-addext", "basicConstraints=critical,CA:TRUE,pathlen:0",
+            "-addext", "keyUsage=critical,keyCertSign,cRLSign",
+            cwd=tmp,
+        )  # fmt: skip
+        for role in S.ROLES:
+            cn = S.DEFAULT_USERS[role]
+            if role == "server":
+                san, usage = ",".join(_san_openssl(h) for h in hostnames), "serverAuth"
+            else:
+                san, usage = f"DNS:{cn}", "clientAuth"
+            Path(tmp, f"{role}.ext").write_text(
+                "basicConstraints=critical,CA:FALSE\nkeyUsage=critical,digitalSignature\n"
+                f"extendedKeyUsage={usage}\nsubjectAltName={san}\nauthorityKeyIdentifier=keyid\n"
+            )
+            _openssl("req", "-new", *ec, "-keyout", f"{role}-key.pem", "-out", f"{role}.csr", "-subj", f"/O=flexflight/CN={cn}", cwd=tmp)
+            _openssl(
+                "x509", "-req", "-in", f"{role}.csr", "-CA", "ca.pem", "-CAkey", "ca-key.pem",
+                "-set_serial", str(secrets.randbits(63)), "-days", str(days), "-sha256",
+                "-extfile", f"{role}.ext", "-out", f"{role}.pem",
+                cwd=tmp,
+            )  # fmt: skip
+        return {name: Path(tmp, name).read_bytes() for name in TLS_FILES}
+
+
+# ---------------------------------------------------------------- command
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, metavar="DIR", help="directory to write into (created 0700)")
+    parser.add_argument("--prefix", default=P.DEFAULT_PREFIX, help=f"key prefix of the server (default {P.DEFAULT_PREFIX})")
+    parser.add_argument("--name", default=DEFAULT_NAME, help=f"server name in keys (default {DEFAULT_NAME})")
+    parser.add_argument(
+        "--listen",
+        action="append",
+        metavar="ENDPOINT",
+        help=f"server listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT}, with --tls {DEFAULT_TLS_ENDPOINT})",
+    )
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="endpoint the clients connect to (default: the listen ones)")
+    parser.add_argument("--tls", action="store_true", help="mutual TLS too: a throw-away CA and a certificate per role")
+    parser.add_argument("--tls-backend", choices=("auto", "cryptography", "openssl"), default="auto", help="who makes the certificates")
+    parser.add_argument("--hostname", action="append", metavar="NAME", help="server certificate name, repeatable (default localhost, 127.0.0.1)")
+    parser.add_argument("--days", type=int, default=CERT_DAYS, help=f"certificate validity (default {CERT_DAYS})")
+    parser.add_argument("--force", action="store_true", help="replace existing files in --out")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        keys = P.Keys(args.prefix, args.name)
+    except ValueError as e:
+        print(f"flexflight gen-secure-config: {e}", file=sys.stderr)
+        return 2
+    listen = args.listen or [DEFAULT_TLS_ENDPOINT if args.tls else P.DEFAULT_ENDPOINT]
+    if args.tls and any(not e.startswith("tls/") for e in listen + (args.connect or [])):
+        print("flexflight gen-secure-config: with --tls every endpoint must be tls/<host>:<port>", file=sys.stderr)
+        return 2
+    if args.days < 1:
+        print("flexflight gen-secure-config: --days must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        written = generate(
+            args.out,
+            keys,
+            listen,
+            args.connect,
+            tls=args.tls,
+            tls_backend=args.tls_backend,
+            hostnames=args.hostname,
+            days=args.days,
+            force=args.force,
+        )
+    except (GenerateError, OSError, ValueError) as e:
+        print(f"flexflight gen-secure-config: {e}", file=sys.stderr)
+        return 2
+    out = written[0].parent
+    print(f"wrote {len(written)} files to {out} for {keys.base}" + (" (mutual TLS)" if args.tls else ""))
+    print(f"  flexflight serve --secure --zenoh-config {out / 'server.json5'} --prefix {keys.prefix} --name {keys.name}")
+    print(f"  flexflight pilot --zenoh-config {out / 'pilot.json5'} --prefix {keys.prefix} --name {keys.name}")
+    print(f"  (observers: --zenoh-config {out / 'observer.json5'})")
+    return 0
