@@ -31,7 +31,8 @@ class TrimResult:
     gamma_rad: float
     airspeed_mps: float
     alpha_rad: float
-    controls: dict[str, float]  # surfaces in rad, throttle 0..1
+    controls: dict[str, float]  # by control name: surfaces in rad, throttle 0..1
+    wire_names: dict[str, str]  # control name -> its name in messages ('elevator' -> 'elevator_rad')
     eta: np.ndarray
     thrust_n: float
     x0: np.ndarray  # full state at trim
@@ -46,7 +47,7 @@ class TrimResult:
             "airspeed_mps": self.airspeed_mps,
             "alpha_rad": self.alpha_rad,
             "theta_rad": self.alpha_rad + self.gamma_rad,
-            "controls": dict(self.controls),
+            "controls": {self.wire_names[name]: value for name, value in self.controls.items()},
             "eta": [float(e) for e in self.eta],
             "thrust_n": self.thrust_n,
             "residual": self.residual,
@@ -136,4 +137,6 @@ def trim(vehicle: Vehicle, altitude_m: float | None = None, mach: float | None =
     u0.setflags(write=False)
     eta = sol.x[3:].copy()
     eta.setflags(write=False)
-    return TrimResult(altitude, mach, gamma_rad, airspeed, float(alpha), controls, eta, thrust, x0, u0, res)
+    wire_names = {c.name: c.wire_name for c in vehicle.controls}
+    return TrimResult(altitude, mach, gamma_rad, airspeed, float(alpha), controls, wire_names, eta, thrust, x0, u0,
+                      res)
