@@ -13,7 +13,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     NUMBA_CACHE_DIR=/var/cache/flexflight/numba
 
 WORKDIR /opt/flexflight
-COPY pyproject.toml ./
+COPY pyproject.toml README.md ./
 COPY server ./server
 COPY clients ./clients
 COPY vehicles ./vehicles
