@@ -82,3 +82,53 @@ def test_cmd_starts_and_publishes_with_a_cache_warmed_like_the_build(tmp_path):
             assert state["status"] == "running" and state["seq"] >= 0
     finally:
         assert srv.stop() == 0, srv.log_text()
+
+
+def _docker_context(tmp_path):
+    """The files `docker build` would see, per .dockerignore (the patterns this repo uses:
+    '**' to exclude all, '!path' / '!dir/' to re-include, '**/name' excludes)."""
+    rules = [line.strip() for line in (REPO / ".dockerignore").read_text().splitlines()
+             if line.strip() and not line.startswith("#")]
+    context = tmp_path / "context"
+    tracked = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True).stdout.split()
+    import fnmatch
+
+    for rel in tracked:
+        included = True
+        for rule in rules:
+            negate = rule.startswith("!")
+            pattern = rule[1:] if negate else rule
+            if pattern.endswith("/"):
+                hit = rel.startswith(pattern)
+            elif pattern == "**":
+                hit = True
+            else:
+                hit = rel == pattern or fnmatch.fnmatch(rel, pattern) or fnmatch.fnmatch(rel, pattern.replace("**/", ""))
+            if hit:
+                included = negate
+        if included:
+            (context / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / rel, context / rel)
+    return context
+
+
+def test_build_context_has_what_the_install_step_needs(tmp_path):
+    """COPY sources exist in the context, and the project builds from them alone."""
+    context = _docker_context(tmp_path)
+    image = tmp_path / "image"
+    for word, args in dockerfile_instructions():
+        if word == "COPY":
+            *sources, _ = args.split()
+            for src in sources:
+                assert (context / src).exists(), f"COPY {src}: not in the build context (.dockerignore?)"
+                target = image / src
+                if (context / src).is_dir():
+                    shutil.copytree(context / src, target)
+                else:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(context / src, target)
+    assert (image / "vehicles" / "waszak_schmidt_b1.yaml").exists()
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                            "-w", str(tmp_path / "wheels"), str(image)], capture_output=True, text=True, timeout=170)
+    assert built.returncode == 0, built.stdout + built.stderr
+    assert list((tmp_path / "wheels").glob("flexflight-*.whl"))
