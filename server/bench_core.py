@@ -2,11 +2,14 @@
 
 Each figure is the median of several repetitions measured in this one run;
 the machine is shared, so compare figures side by side, not across runs.
+The jitted loop is also timed in CPU time of this thread (time.thread_time),
+which other processes on the machine disturb much less than wall time.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -23,23 +26,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeat", type=int, default=5, help="repetitions (the median is reported)")
 
 
-def _median_rate(fn, count: int, repeat: int) -> float:
+def _median_rate(fn, count: int, repeat: int, clock=time.perf_counter) -> float:
     rates = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        rates.append(count / (time.perf_counter() - start))
+        rates.append(count / (clock() - start))
     return statistics.median(rates)
 
 
-def jitted_loop_rate(sim: Simulation, steps: int, repeat: int) -> float:
+def jitted_loop_rate(sim: Simulation, steps: int, repeat: int, clock=time.perf_counter) -> float:
     sim.step(10)  # compile / warm
     args = (sim.x, sim.u_applied, sim.u_command, sim._limits, sim.dt)
 
     def run():
         flat.steps(*args, steps, sim._flat_params, sim._workspace)
 
-    return _median_rate(run, steps, repeat)
+    return _median_rate(run, steps, repeat, clock)
 
 
 def python_call_us(sim: Simulation, calls: int, repeat: int) -> float:
@@ -54,10 +57,14 @@ def python_call_us(sim: Simulation, calls: int, repeat: int) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"machine: {os.cpu_count()} cores, load average {load:.2f} (1 min)")
     b1 = load_vehicle(DEFAULT_VEHICLE_PATH)
     sim = Simulation(b1)
     rate = jitted_loop_rate(sim, args.steps, args.repeat)
     print(f"B-1 (4 modes), jitted n-step loop : {rate:12,.0f} steps/s  (median of {args.repeat})")
+    rate_cpu = jitted_loop_rate(sim, args.steps, args.repeat, time.thread_time)
+    print(f"B-1, jitted loop in CPU time      : {rate_cpu:12,.0f} steps/s  (thread CPU time, load-insensitive)")
     per_call = python_call_us(sim, 100_000, args.repeat)
     print(f"B-1, one step called from Python  : {per_call:12.2f} us/step")
     sim_step = Simulation(b1)

@@ -37,8 +37,9 @@ def thrust_magnitude(throttle, rho, p):
     return throttle * sc[P.S_MAX_THRUST] * (rho / RHO0) ** sc[P.S_THRUST_DENSITY_EXP]
 
 
-# Rows of the force scratch array, shape (6, width): see `scratch`.
-W_Q, W_A_ALPHA_DOT, W_A_BETA_DOT, W_STATIC_TERMS, W_RATE_TERMS = 0, 1, 2, 3, 4
+# Rows of the force scratch array, shape (N_WORK_ROWS, width): see `scratch`.
+W_Q, W_A_ALPHA_DOT, W_A_BETA_DOT, W_TERMS = 0, 1, 2, 3
+N_WORK_ROWS = 4
 
 
 @dot_kernel
@@ -47,42 +48,41 @@ def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, work):
 
     Leaves Q in work[W_Q] and the per-row sensitivities dQ/d(alpha_dot) and
     dQ/d(beta_dot) in work[W_A_ALPHA_DOT], work[W_A_BETA_DOT], so the caller
-    can solve the alpha_dot coupling exactly.
+    can solve the alpha_dot coupling exactly.  Uses the packed form of
+    server.core.params: the row scales are folded into F at pack time, so
+    each row is one dot product F[r] . z.
     """
-    cs, cr = p.coef_static, p.coef_rate
     n_rows = P.N_RIGID_ROWS + n_modes
     n_surf = u.shape[0] - 1
-    n_static, n_rate = cs.shape[1], cr.shape[1]
-    # The term vectors s and d of server.core.params (alpha_dot, beta_dot = 0).
-    zs, zr = work[W_STATIC_TERMS], work[W_RATE_TERMS]
-    zs[P.COL_CONST] = 1.0
-    zs[P.COL_ALPHA] = alpha
-    zs[P.COL_BETA] = beta
+    n_static = P.COL_SURFACE0 + n_surf + n_modes
+    inv_v = 1.0 / airspeed
+    # The term vector z = [s, d / V]; alpha_dot, beta_dot are solved by the caller.
+    z = work[W_TERMS]
+    z[P.COL_CONST] = 1.0
+    z[P.COL_ALPHA] = alpha
+    z[P.COL_BETA] = beta
     for k in range(n_surf):
-        zs[P.COL_SURFACE0 + k] = u[k]
+        z[P.COL_SURFACE0 + k] = u[k]
     for j in range(n_modes):
-        zs[P.COL_SURFACE0 + n_surf + j] = x[S.ETA0 + j]
-        zr[P.RCOL_ETA_DOT0 + j] = x[S.ETA0 + n_modes + j]
-    zr[P.RCOL_ALPHA_DOT] = 0.0
-    zr[P.RCOL_BETA_DOT] = 0.0
-    zr[P.RCOL_P] = x[S.P_RATE]
-    zr[P.RCOL_Q] = x[S.Q_RATE]
-    zr[P.RCOL_R] = x[S.R_RATE]
+        z[P.COL_SURFACE0 + n_surf + j] = x[S.ETA0 + j]
+        z[n_static + P.RCOL_ETA_DOT0 + j] = x[S.ETA0 + n_modes + j] * inv_v
+    z[n_static + P.RCOL_ALPHA_DOT] = 0.0
+    z[n_static + P.RCOL_BETA_DOT] = 0.0
+    z[n_static + P.RCOL_P] = x[S.P_RATE] * inv_v
+    z[n_static + P.RCOL_Q] = x[S.Q_RATE] * inv_v
+    z[n_static + P.RCOL_R] = x[S.R_RATE] * inv_v
+    coef = p.force_coef
+    n_terms = coef.shape[1]
     qs_area = qbar * p.scalars[P.S_AREA]
-    half_over_v = 0.5 / airspeed
     for r in range(n_rows):
-        cs_row, cr_row = cs[r], cr[r]
-        static = 0.0
-        for t in range(n_static):
-            static += cs_row[t] * zs[t]
-        rate = 0.0
-        for t in range(n_rate):
-            rate += cr_row[t] * zr[t]
-        scale = qs_area * p.ref_length[r]
-        rate_scale = scale * p.rate_length[r] * half_over_v
-        work[W_Q, r] = scale * static + rate_scale * rate
-        work[W_A_ALPHA_DOT, r] = rate_scale * cr[r, P.RCOL_ALPHA_DOT]
-        work[W_A_BETA_DOT, r] = rate_scale * cr[r, P.RCOL_BETA_DOT]
+        q = 0.0
+        for j in range(n_terms):
+            q += coef[r, j] * z[j]
+        work[W_Q, r] = qs_area * q
+    qs_area_over_v = qs_area * inv_v
+    for r in range(n_rows):
+        work[W_A_ALPHA_DOT, r] = qs_area_over_v * p.force_alpha_dot[r]
+        work[W_A_BETA_DOT, r] = qs_area_over_v * p.force_beta_dot[r]
 
 
 @kernel
@@ -217,9 +217,10 @@ def outputs(x, u, p, y, xdot, work):
 
 
 def scratch_width(n_modes: int, n_controls: int) -> int:
-    return n_modes + max(P.N_RIGID_ROWS, P.COL_SURFACE0 + n_controls - 1, P.RCOL_ETA_DOT0)
+    n_terms = (P.COL_SURFACE0 + n_controls - 1 + n_modes) + (P.RCOL_ETA_DOT0 + n_modes)
+    return max(P.N_RIGID_ROWS + n_modes, n_terms)
 
 
 def scratch(n_modes: int, n_controls: int) -> np.ndarray:
     """Scratch array for `derivatives` (allocated once by the caller)."""
-    return np.zeros((5, scratch_width(n_modes, n_controls)))
+    return np.zeros((N_WORK_ROWS, scratch_width(n_modes, n_controls)))

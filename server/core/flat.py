@@ -15,18 +15,21 @@ import numpy as np
 from server.core import params as P
 from server.core import state as S
 from server.core.jit import kernel
-from server.core.eom import scratch_width
+from server.core.eom import N_WORK_ROWS, scratch_width
 from server.core.envelope import violation
 from server.core.rk4 import Workspace, actuate, rk4_step, rk4_steps
 
 HEADER = 2
 
 
+def n_force_terms(n_modes: int, n_controls: int) -> int:
+    return (P.COL_SURFACE0 + (n_controls - 1) + n_modes) + (P.RCOL_ETA_DOT0 + n_modes)
+
+
 def field_sizes(n_modes: int, n_controls: int) -> list[int]:
     rows = P.N_RIGID_ROWS + n_modes
-    n_static = P.COL_SURFACE0 + (n_controls - 1) + n_modes
-    n_rate = P.RCOL_ETA_DOT0 + n_modes
-    return [P.N_SCALARS, 9, 9, n_modes, n_modes, n_modes, rows * n_static, rows * n_rate, rows, rows, n_modes]
+    n_terms = n_force_terms(n_modes, n_controls)
+    return [P.N_SCALARS, 9, 9, n_modes, n_modes, n_modes, rows * n_terms, rows, rows, n_modes]
 
 
 def flatten_params(p: P.CoreParams, n_controls: int) -> np.ndarray:
@@ -43,8 +46,7 @@ def params_view(flat):
     n_modes = int(flat[0])
     n_controls = int(flat[1])
     rows = P.N_RIGID_ROWS + n_modes
-    n_static = P.COL_SURFACE0 + (n_controls - 1) + n_modes
-    n_rate = P.RCOL_ETA_DOT0 + n_modes
+    n_terms = (P.COL_SURFACE0 + (n_controls - 1) + n_modes) + (P.RCOL_ETA_DOT0 + n_modes)
     o = HEADER
     scalars = flat[o : o + P.N_SCALARS]
     o += P.N_SCALARS
@@ -58,34 +60,30 @@ def params_view(flat):
     o += n_modes
     mass = flat[o : o + n_modes]
     o += n_modes
-    coef_static = flat[o : o + rows * n_static].reshape((rows, n_static))
-    o += rows * n_static
-    coef_rate = flat[o : o + rows * n_rate].reshape((rows, n_rate))
-    o += rows * n_rate
-    ref_length = flat[o : o + rows]
+    coef = flat[o : o + rows * n_terms].reshape((rows, n_terms))
+    o += rows * n_terms
+    alpha_dot = flat[o : o + rows]
     o += rows
-    rate_length = flat[o : o + rows]
+    beta_dot = flat[o : o + rows]
     o += rows
     slopes = flat[o : o + n_modes]
-    return P.CoreParams(
-        scalars, inertia, inertia_inv, omega, zeta, mass, coef_static, coef_rate, ref_length, rate_length, slopes
-    )
+    return P.CoreParams(scalars, inertia, inertia_inv, omega, zeta, mass, coef, alpha_dot, beta_dot, slopes)
 
 
 def workspace_buffer(n_modes: int, n_controls: int) -> np.ndarray:
-    return np.zeros(6 * S.n_states(n_modes) + 5 * scratch_width(n_modes, n_controls))
+    return np.zeros(6 * S.n_states(n_modes) + N_WORK_ROWS * scratch_width(n_modes, n_controls))
 
 
 @kernel
 def workspace_view(flat, n_states):
-    width = (flat.shape[0] - 6 * n_states) // 5
+    width = (flat.shape[0] - 6 * n_states) // N_WORK_ROWS
     k1 = flat[0:n_states]
     k2 = flat[n_states : 2 * n_states]
     k3 = flat[2 * n_states : 3 * n_states]
     k4 = flat[3 * n_states : 4 * n_states]
     xt = flat[4 * n_states : 5 * n_states]
     xp = flat[5 * n_states : 6 * n_states]
-    force = flat[6 * n_states : 6 * n_states + 5 * width].reshape((5, width))
+    force = flat[6 * n_states : 6 * n_states + N_WORK_ROWS * width].reshape((N_WORK_ROWS, width))
     return Workspace(k1, k2, k3, k4, xt, xp, force)
 
 

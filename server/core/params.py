@@ -14,6 +14,20 @@ Generalized forces (Table 3 / Eq. 54 form), one row per generalized force:
 with the row's reference length l_r (1 for forces, b for roll and yaw, c for
 pitch and the modes) and rate length lam_r (c for X, Z, pitch and the modes,
 b for Y, roll and yaw) -- exactly the normalisations of Table 3.
+
+The kernels see this form packed once (`pack_forces`, from
+server.vehicle.pack), the row scales folded into the coefficients so that
+each row is one dot product:
+
+    Q_r = qbar S [ F[r] . z ]  +  (qbar S / V) [ F_alpha_dot[r] alpha_dot + F_beta_dot[r] beta_dot ]
+
+    z       = [s, d / V]
+    F       = l_r C_static[r, t]            for a static term t
+              l_r (lam_r / 2) C_rate[r, t]  for a rate term t (0 for alpha_dot, beta_dot)
+
+Same numbers as the form above up to round-off.  F stays dense: skipping the
+zero rows and terms (the B-1 has no Y, L, N, beta, p or r terms) costs a
+gather per evaluation that was slower than the multiplications it saves.
 """
 
 from __future__ import annotations
@@ -47,6 +61,14 @@ S_THRUST_POINT = 10  # 3 components, m, body axes from CG
 N_SCALARS = 13
 
 
+# Term vector z (see above): the static terms, then the rate terms divided by V.
+def rate_term(t: int, n_static: int) -> int:
+    """Index in z of rate-bracket column t."""
+    return n_static + t
+
+
+
+
 class CoreParams(NamedTuple):
     scalars: np.ndarray  # (N_SCALARS,)
     inertia: np.ndarray  # (3, 3) inertia tensor J, kg m^2
@@ -54,10 +76,9 @@ class CoreParams(NamedTuple):
     mode_omega: np.ndarray  # (N,) in vacuo frequency, rad/s
     mode_zeta: np.ndarray  # (N,) structural damping ratio
     mode_mass: np.ndarray  # (N,) generalized mass, kg m^2
-    coef_static: np.ndarray  # (6+N, 3+k+N)
-    coef_rate: np.ndarray  # (6+N, 5+N)
-    ref_length: np.ndarray  # (6+N,) l_r
-    rate_length: np.ndarray  # (6+N,) lam_r
+    force_coef: np.ndarray  # (6+N, 3+k+N + 5+N) F, see above
+    force_alpha_dot: np.ndarray  # (6+N,) l_r (lam_r / 2) C_rate[r, alpha_dot]
+    force_beta_dot: np.ndarray  # (6+N,) l_r (lam_r / 2) C_rate[r, beta_dot]
     pitch_rate_slopes: np.ndarray  # (N,) cockpit q = q + sum s_i eta_dot_i, rad
 
 
@@ -66,3 +87,17 @@ def row_lengths(n_modes: int, chord: float, span: float) -> tuple[np.ndarray, np
     ref = np.array([1.0, 1.0, 1.0, span, chord, span] + [chord] * n_modes)
     rate = np.array([chord, span, chord, span, chord, span] + [chord] * n_modes)
     return ref, rate
+
+
+
+def pack_forces(coef_static: np.ndarray, coef_rate: np.ndarray, ref_length: np.ndarray,
+                rate_length: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Table 3 coefficients in the kernels' form, see the module docstring:
+    (force_coef, force_alpha_dot, force_beta_dot)."""
+    n_static = coef_static.shape[1]
+    static = coef_static * ref_length[:, None]
+    rate = coef_rate * (ref_length * rate_length * 0.5)[:, None]
+    coef = np.concatenate([static, rate], axis=1)  # columns in z order
+    coef[:, rate_term(RCOL_ALPHA_DOT, n_static)] = 0.0  # solved for
+    coef[:, rate_term(RCOL_BETA_DOT, n_static)] = 0.0
+    return coef, np.ascontiguousarray(rate[:, RCOL_ALPHA_DOT]), np.ascontiguousarray(rate[:, RCOL_BETA_DOT])

@@ -21,6 +21,9 @@ def core_params(vehicle: Vehicle, gravity: float = 9.80665) -> P.CoreParams:
     scalars[P.S_THRUST_AXIS : P.S_THRUST_AXIS + 3] = vehicle.thrust_axis
     scalars[P.S_THRUST_POINT : P.S_THRUST_POINT + 3] = vehicle.thrust_point_m
     ref, rate = P.row_lengths(vehicle.n_modes, vehicle.chord_m, vehicle.span_m)
+    coef, f_alpha_dot, f_beta_dot = P.pack_forces(
+        np.asarray(vehicle.coef_static, dtype=float), np.asarray(vehicle.coef_rate, dtype=float), ref, rate
+    )
     inertia = np.ascontiguousarray(vehicle.inertia_kgm2, dtype=float)
 
     def c(a):
@@ -33,10 +36,9 @@ def core_params(vehicle: Vehicle, gravity: float = 9.80665) -> P.CoreParams:
         mode_omega=c(vehicle.mode_omega_radps),
         mode_zeta=c(vehicle.mode_zeta),
         mode_mass=c(vehicle.mode_mass_kgm2),
-        coef_static=c(vehicle.coef_static),
-        coef_rate=c(vehicle.coef_rate),
-        ref_length=c(ref),
-        rate_length=c(rate),
+        force_coef=c(coef),
+        force_alpha_dot=c(f_alpha_dot),
+        force_beta_dot=c(f_beta_dot),
         pitch_rate_slopes=c(vehicle.pitch_rate_slopes_rad),
     )
 
