@@ -62,10 +62,10 @@ _ARRAYS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
 
 # Sensor and control series the protocol names (others get the entity name, default colours).
 _NAMED_SERIES = (
-    ("sensors/q_cockpit_radps", "q_cockpit [rad/s]", [255, 140, 0]),
-    ("sensors/nz_g", "nz [g]", [200, 120, 255]),
-    ("controls/elevator_rad", "elevator [rad]", [255, 90, 90]),
-    ("controls/throttle", "throttle [0-1]", [90, 200, 160]),
+    ("sensors/q_cockpit_radps", "q_cockpit [rad/s]"),
+    ("sensors/nz_g", "nz [g]"),
+    ("controls/elevator_rad", "elevator [rad]"),
+    ("controls/throttle", "throttle [0-1]"),
 )
 
 
@@ -190,8 +190,8 @@ class StateLogger:
             rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
         for entity, _, names in _ARRAYS:
             rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
-        for entity, name, color in _NAMED_SERIES:
-            rec.log(entity, rr.SeriesLines(names=[name], colors=[color]), static=True)
+        for entity, name in _NAMED_SERIES:  # names only: static colours here blanked the bar chart (viewer 0.41)
+            rec.log(entity, rr.SeriesLines(names=[name]), static=True)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)  # NED: z down
         rec.log("world/trajectory", rr.Points3D.from_fields(radii=rr.Radius.ui_points(2.5), colors=[80, 170, 255]),
                 static=True)
