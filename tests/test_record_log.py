@@ -195,16 +195,29 @@ def test_sigkill_leaves_readable_file_and_repair(tmp_path):
     np.testing.assert_array_equal(t2, t)
 
 
-@pytest.mark.parametrize("n", [20000])
-def test_benchmark_logger_throughput(tmp_path, n):
-    """Benchmark (prints, no assert on speed): states/s through the logger into a file."""
+@pytest.mark.parametrize("paced", [True, False])
+def test_benchmark_logger_throughput(tmp_path, paced):
+    """Benchmark (prints, no assert on speed): states/s the logger sustains into a file.
+
+    paced: the clock advances 1 ms per state, so chunks are cut as for a 1 kHz
+    real-time stream (50 rows per flush); unpaced: a burst, as from a fast clock.
+    """
+    n = 20000
     states = [make_state(k) for k in range(n)]
+    clock = [0.0]
+
+    def tick():
+        if paced:
+            clock[0] += 1e-3
+        return clock[0] if paced else time.monotonic()
+
     t0 = time.perf_counter()
-    logger = record(tmp_path / "bench.rrd", states)
+    logger = record(tmp_path / "bench.rrd", states, clock=tick)
     dt = time.perf_counter() - t0
     f = logger.figures()
-    print(f"\nlogger: {n / dt:.0f} states/s; {f['flushes']} flushes, mean {f['flush_ms_mean']:.2f} ms, "
-          f"max {f['flush_ms_max']:.1f} ms; {os.path.getsize(tmp_path / 'bench.rrd') / n:.0f} bytes/state")
+    print(f"\nlogger ({'1 kHz chunking' if paced else 'burst'}): {n / dt:.0f} states/s; {f['flushes']} flushes, "
+          f"mean {f['flush_ms_mean']:.2f} ms, max {f['flush_ms_max']:.1f} ms; "
+          f"{os.path.getsize(tmp_path / 'bench.rrd') / n:.0f} bytes/state")
     assert logger.written == n
 
 
