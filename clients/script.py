@@ -93,6 +93,8 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
             _fly_lockstep(client, run, dt, states)
         else:
             _fly_realtime(client, run, states)
+    except KeyboardInterrupt:  # Ctrl-C / SIGTERM: keep what was flown
+        run.stopped = "interrupted"
     finally:
         client.send_command(**run.trim)  # controls back to trim whatever happened
         run.wall_s = time.monotonic() - wall0
@@ -452,7 +454,7 @@ def run(args) -> int:
         try:
             result = fly(client, maneuver, clock=args.clock, reset=not args.no_reset, say=say)
         except KeyboardInterrupt:
-            print(f"flexflight script: interrupted ({stop['sig'] or 'SIGINT'})", file=sys.stderr)
+            print(f"flexflight script: interrupted ({stop['sig'] or 'SIGINT'}) before flying", file=sys.stderr)
             return 130
         except ClientError as e:
             print(f"flexflight script: {e}", file=sys.stderr)
@@ -471,6 +473,9 @@ def run(args) -> int:
                 print(compare_linear(info, result, cols, args.vehicle)[0])
             if args.bode:
                 print(bode_plot(info, result, cols, args.bode, args.vehicle)[0])
+        if result.stopped == "interrupted":
+            print(f"flexflight script: interrupted ({stop['sig'] or 'SIGINT'}); wrote what was flown", file=sys.stderr)
+            return 130
         return 0 if result.stopped is None else 3
     finally:
         client.close()

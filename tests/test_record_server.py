@@ -115,7 +115,7 @@ def test_sigint_and_sigterm_write_complete_files(server_process, tmp_path):
         assert has_footer(out), sig.name
         t, _ = read_scalars(out)["flight/airspeed"]
         assert len(t) > 500, text
-        verify = subprocess.run(["rerun", "rrd", "verify", str(out)], capture_output=True, text=True)
+        verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(out)], capture_output=True, text=True)
         assert verify.returncode == 0, verify.stdout + verify.stderr
 
 

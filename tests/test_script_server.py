@@ -111,3 +111,31 @@ def test_sweep_compare_linear_and_bode(server_process, tmp_path):
     _, fr = S.bode_plot(info, S.Run(m, {}, 0.0), d, tmp_path / "bode2.png")
     assert fr["bins"] >= 15
     assert fr["mag_err_db_median"] < 1.5 and fr["phase_err_deg_median"] < 10.0, fr
+
+
+def test_sigint_keeps_what_was_flown(server_process, tmp_path):
+    import os
+    import signal
+    import time
+
+    srv = server_process(name="scriptint")
+    f = tmp_path / "long.yaml"
+    f.write_text("clock: realtime\nsegments:\n  - {type: step, channel: elevator, amplitude: 0.2 deg, duration: 30 s}\n")
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "script", str(f), *srv.cli_args(),
+                             "--out", str(tmp_path / "long")], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert proc.stdout.readline().startswith("long:")
+        time.sleep(1.5)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, out
+    assert "wrote what was flown" in out
+    d = np.load(tmp_path / "long.npz")
+    assert 0.5 < d["tau"][-1] < 10
+    with srv.client() as c:  # controls back at trim
+        s = c.subscribe_state().get(5.0)
+        assert s["controls"]["elevator_rad"] == pytest.approx(d["controls.elevator_rad"][0], abs=1e-9)
