@@ -144,6 +144,25 @@ def generate(
     return [out / n for n in names]
 
 
+EXAMPLES_DIR = "examples/secure"  # relative to the repository root, as the examples' paths are
+
+
+def example_files(keys: P.Keys | None = None) -> dict[str, str]:
+    """The shipped examples (`--examples`): placeholder credentials, plain and mutual-TLS variants."""
+    keys = keys or P.Keys(P.DEFAULT_PREFIX, DEFAULT_NAME)
+    header = (
+        f"EXAMPLE ONLY: the credentials below are public placeholders ({S.EXAMPLE_MARKER}) and\n"
+        "`serve --secure` refuses them.  Generate your own: flexflight gen-secure-config --out DIR\n"
+        "Paths are relative to the repository root (zenoh resolves them against the working directory)."
+    )
+    creds = example_credentials()
+    files = render(keys, creds, EXAMPLES_DIR, [P.DEFAULT_ENDPOINT], [P.DEFAULT_ENDPOINT], False, header)
+    tls_header = header + "\nThe certificates are not shipped: `gen-secure-config --tls` makes them."
+    tls = render(keys, creds, EXAMPLES_DIR, [DEFAULT_TLS_ENDPOINT], [DEFAULT_TLS_ENDPOINT], True, tls_header)
+    files.update({name.replace(".json5", "-mtls.json5"): text for name, text in tls.items() if name.endswith(".json5")})
+    return files
+
+
 # ---------------------------------------------------------------- certificates
 def default_hostnames(listen: list[str]) -> list[str]:
     """Names the server certificate must carry: localhost, 127.0.0.1 and each listen host."""
@@ -315,6 +334,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hostname", action="append", metavar="NAME", help="server certificate name, repeatable (default localhost, 127.0.0.1)")
     parser.add_argument("--days", type=int, default=CERT_DAYS, help=f"certificate validity (default {CERT_DAYS})")
     parser.add_argument("--force", action="store_true", help="replace existing files in --out")
+    parser.add_argument("--examples", action="store_true", help=f"write the shipped placeholder examples ({EXAMPLES_DIR}) instead")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -323,6 +343,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"flexflight gen-secure-config: {e}", file=sys.stderr)
         return 2
+    if args.examples:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for name, text in example_files(keys).items():
+            (out / name).write_text(text)
+        print(f"wrote the placeholder examples to {out} (refused by serve --secure)")
+        return 0
     listen = args.listen or [DEFAULT_TLS_ENDPOINT if args.tls else P.DEFAULT_ENDPOINT]
     if args.tls and any(not e.startswith("tls/") for e in listen + (args.connect or [])):
         print("flexflight gen-secure-config: with --tls every endpoint must be tls/<host>:<port>", file=sys.stderr)
