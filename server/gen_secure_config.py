@@ -211,7 +211,7 @@ def _certs_cryptography(hostnames: list[str], days: int) -> dict[str, bytes]:
     from cryptography.hazmat.primitives.asymmetric import ec
     from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-    now = datetime.datetime.now(datetime.timezone.utc)
+    now = datetime.datetime.now(datetime.UTC)
 
     def pem_key(key) -> bytes:
         return key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
@@ -282,7 +282,7 @@ def _san_openssl(host: str) -> str:
 
 
 def _openssl(*args: str, cwd: str) -> None:
-    proc = subprocess.run(["openssl", *args], cwd=cwd, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(["openssl", *args], cwd=cwd, capture_output=True, text=True, timeout=60, check=False)
     if proc.returncode != 0:
         raise GenerateError(f"openssl {args[0]} failed: {proc.stderr.strip()[-300:]}")
 

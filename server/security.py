@@ -34,9 +34,10 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from server import protocol as P
 
@@ -290,9 +291,12 @@ def check_secure(config, keys: P.Keys | None = None) -> tuple[list[str], list[st
     for subject in acl.get("subjects") or []:
         if not any(subject.get(f) for f in ("usernames", "cert_common_names", "zids")):
             warnings.append(f"ACL subject {subject.get('id')!r} names no user or certificate: it matches every authenticated peer")
-    if keys is not None and acl.get("rules"):
-        if not any(keys.cmd in (r.get("key_exprs") or []) and "put" in (r.get("messages") or []) for r in acl["rules"]):
-            warnings.append(f"no ACL rule allows a put to {keys.cmd}: nobody can command this server")
+    if (
+        keys is not None
+        and acl.get("rules")
+        and not any(keys.cmd in (r.get("key_exprs") or []) and "put" in (r.get("messages") or []) for r in acl["rules"])
+    ):
+        warnings.append(f"no ACL rule allows a put to {keys.cmd}: nobody can command this server")
     if _get(config, "scouting/multicast/enabled") is True:
         warnings.append("multicast scouting is on: the server announces itself on the LAN")
     return problems, warnings

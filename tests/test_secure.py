@@ -27,7 +27,6 @@ import zenoh
 from clients.client import ClientError, ControlError
 from server import gen_secure_config as G
 from server import protocol as P
-from server import security as S
 from tests.conftest import REPO, free_port, start_server
 
 pytestmark = pytest.mark.timeout(90)
@@ -173,7 +172,7 @@ def creds(cfg: Path, role: str) -> tuple[str, str]:
 
 # ---------------------------------------------------------------- the pilot
 def test_pilot_commands_all_arrive(secure):
-    handle, cfg, pilot, watch = secure
+    _, _, pilot, watch = secure
     ids: list[int] = []
 
     def fly():
@@ -187,7 +186,7 @@ def test_pilot_commands_all_arrive(secure):
 
 
 def test_pilot_controls_and_announces_itself(secure):
-    handle, cfg, pilot, watch = secure
+    handle, _, pilot, watch = secure
     assert pilot.pause()["status"] == P.STATUS_PAUSED
     try:
         t0 = watch.states.wait_for(lambda s: s["status"] == P.STATUS_PAUSED)["t"]
@@ -201,7 +200,7 @@ def test_pilot_controls_and_announces_itself(secure):
 
 # ---------------------------------------------------------------- observers
 def test_observer_watches_and_discovers(secure):
-    handle, cfg, pilot, watch = secure
+    handle, cfg, pilot, _ = secure
     with handle.client(zenoh_config=str(cfg / "observer.json5")) as obs:
         assert obs.info()["name"] == NAME
         assert obs.subscribe_state().get(5.0)["v"] == P.PROTOCOL_VERSION
@@ -230,7 +229,7 @@ def test_observer_commands_and_controls_apply_nothing(secure):
 
 # ---------------------------------------------------------------- strangers
 def test_anonymous_peers_apply_nothing(secure):
-    handle, cfg, pilot, watch = secure
+    handle, _, pilot, watch = secure
     with pytest.raises(zenoh.ZError):
         raw_session(handle.endpoint, mode="client").close()  # a client session is refused outright
     ids = attack_ids()
@@ -283,7 +282,7 @@ def test_pilot_non_command_keys_reach_nobody(secure):
 
 
 def test_pilot_wildcards_apply_nothing(secure):
-    handle, cfg, pilot, watch = secure
+    handle, _, pilot, watch = secure
     k = handle.keys
     wildcards = [f"{k.base}/*", f"{k.base}/**", f"{k.prefix}/*/cmd", f"{k.prefix}/**", "**"]
     ids = attack_ids()
@@ -402,7 +401,7 @@ def test_only_the_pilot_may_announce_a_pilot(tmp_path):
 # ---------------------------------------------------------------- refusing to start
 def _serve(*args: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
     argv = [sys.executable, "-m", "server.cli", "serve", "--listen", f"tcp/127.0.0.1:{free_port()}", *args]
-    return subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
+    return subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=timeout_s, stdin=subprocess.DEVNULL, check=False)
 
 
 def test_serve_secure_refuses_unsafe_configs(tmp_path):

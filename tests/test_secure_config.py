@@ -159,7 +159,7 @@ def test_tls_certificates_from_each_backend_work_with_zenoh(tmp_path, backend):
     if shutil.which("openssl"):
         for role in S.ROLES:
             verify = subprocess.run(["openssl", "verify", "-CAfile", str(tmp_path / "ca.pem"), str(tmp_path / f"{role}.pem")],
-                                    capture_output=True, text=True)  # fmt: skip
+                                    capture_output=True, text=True, check=False)  # fmt: skip
             assert verify.returncode == 0, verify.stdout + verify.stderr
     server = zenoh.open(zconfig(load_json5(tmp_path / "server.json5")))
     try:
