@@ -265,9 +265,15 @@ class Client:
         return cmd_id
 
     def send_raw(self, payload: bytes) -> None:
-        """Put any bytes on P/cmd (tests of the server's validation use this)."""
+        """Put any bytes on P/cmd (tests of the server's validation use this).
+
+        BLOCK, not zenoh's default DROP for puts: a command is tiny and rare
+        next to the state stream, and a pilot input silently dropped under a
+        momentary congestion is worse than a put that waits a moment.
+        """
         self.session.put(
-            self.keys.cmd, payload, encoding=zenoh.Encoding.APPLICATION_JSON, priority=CLIENT_PRIORITY, express=True
+            self.keys.cmd, payload, encoding=zenoh.Encoding.APPLICATION_JSON, priority=CLIENT_PRIORITY, express=True,
+            congestion_control=zenoh.CongestionControl.BLOCK,
         )
 
     # ------------------------------------------------------------ queries
