@@ -128,12 +128,20 @@ def open_recording(args, blueprint) -> "rerun.RecordingStream":  # noqa: F821
     if args.out:
         sinks.append(rr.FileSink(args.out, write_footer=not args.no_footer))
     if args.spawn:
-        rr.spawn(connect=False, port=9876, hide_welcome_screen=True)
+        rr.spawn(connect=False, port=9876, hide_welcome_screen=True, recording=rec)
         sinks.append(rr.GrpcSink(DEFAULT_VIEWER_URL))
     elif args.viewer_url:
         sinks.append(rr.GrpcSink(args.viewer_url))
     rec.set_sinks(*sinks, default_blueprint=blueprint)
     return rec
+
+
+def _flush_timeout(args) -> float:
+    """How long a flush waits for the sinks: the file's durability matters, a viewer must not stall us."""
+    viewer = bool(args.spawn or args.viewer_url)
+    if args.out:
+        return 0.1 if viewer else 1.0
+    return 0.0
 
 
 class _Stop:
@@ -193,7 +201,7 @@ def _record(args, client, info, say) -> int:
     rec = open_recording(args, rerun_log.blueprint(n_modes, args.exaggerate, has_shapes, with_3d=True))
     logger = rerun_log.StateLogger(rec, outline=outline, exaggeration=args.exaggerate,
                                    flush_period_s=args.flush_ms / 1e3,
-                                   flush_timeout_s=1.0 if args.out else 0.0)
+                                   flush_timeout_s=_flush_timeout(args))
     logger.log_static({k: v for k, v in info.items() if isinstance(v, (str, int, float))})
     inbox = _Inbox(args.max_queue)
     streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
@@ -240,7 +248,8 @@ def _record(args, client, info, say) -> int:
         f"({f['written'] / max(wall, 1e-9):.0f} states/s), {f['flushes']} flushes "
         f"(mean {f['flush_ms_mean']:.2f} ms, max {f['flush_ms_max']:.1f} ms), "
         f"seq gaps {f['seq_gaps']} ({f['missing_seq']} missing), queue drops {inbox.dropped}, "
-        f"rejected: non-finite {f['rejected_nonfinite']}, malformed {f['rejected_malformed']}" + (f"; {args.out}: {size / 1e6:.1f} MB" if args.out else ""))
+        f"rejected: non-finite {f['rejected_nonfinite']}, malformed {f['rejected_malformed']}"
+        + (f", sink flush timeouts {f['sink_timeouts']}" if f["sink_timeouts"] else "") + (f"; {args.out}: {size / 1e6:.1f} MB" if args.out else ""))
     if args.quiet:
         print(f"recorded {f['written']} states to {args.out}")
     return 0

@@ -174,6 +174,7 @@ class StateLogger:
         self.written = 0
         self.rejected_nonfinite = 0
         self.rejected_malformed = 0
+        self.sink_timeouts = 0
         self.seq_gaps = 0
         self.missing_seq = 0
         self.flushes = 0
@@ -324,10 +325,10 @@ class StateLogger:
                 col.present[:n] = False
             self.written += n - bad
             self._rows = 0
-        if self.flush_timeout_s > 0:
-            self.rec.flush(timeout_sec=self.flush_timeout_s)
-        else:
-            self.rec.flush(timeout_sec=0.0)
+        try:
+            self.rec.flush(timeout_sec=max(self.flush_timeout_s, 0.0))
+        except RuntimeError:  # a slow or absent viewer: count it, never stop recording for it
+            self.sink_timeouts += 1
         dt = time.perf_counter() - start
         self.flushes += 1
         self.flush_s_total += dt
@@ -376,12 +377,15 @@ class StateLogger:
     def close(self) -> None:
         """Flush what is buffered and wait for the sink (the footer is written on disconnect)."""
         self.flush()
-        self.rec.flush(timeout_sec=max(self.flush_timeout_s, 5.0))
+        try:
+            self.rec.flush(timeout_sec=max(self.flush_timeout_s, 5.0))
+        except RuntimeError:
+            self.sink_timeouts += 1
 
     def figures(self) -> dict:
         return {
             "received": self.received, "written": self.written, "rejected_nonfinite": self.rejected_nonfinite,
-            "rejected_malformed": self.rejected_malformed,
+            "rejected_malformed": self.rejected_malformed, "sink_timeouts": self.sink_timeouts,
             "seq_gaps": self.seq_gaps, "missing_seq": self.missing_seq, "flushes": self.flushes,
             "flush_ms_mean": 1e3 * self.flush_s_total / max(self.flushes, 1), "flush_ms_max": 1e3 * self.flush_s_max,
         }
