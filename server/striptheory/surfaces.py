@@ -17,15 +17,14 @@ stations.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import yaml
 
 from server.vehicle import units
+from server.vehicle.keyed import KeyedError, KeyedSection
 
 FORMAT = "flexflight-strip-source/1"
 
@@ -42,138 +41,33 @@ ORIENTATIONS = ("horizontal", "vertical")
 TIP_TOL = 1e-9  # m: "the last station is at the tip"
 
 
-class SourceError(ValueError):
+class SourceError(KeyedError):
     """A strip-theory source is unusable: file, key and problem, one line."""
 
-    def __init__(self, file: Path | str, key: str, problem: str):
-        self.file, self.key, self.problem = str(file), key, problem
-        super().__init__(f"{file}: {key or '(top level)'}: {problem}")
 
+class Node(KeyedSection):
+    """A mapping of the source being read (the vehicle loader's reader, plus
+    the per-length units of section properties and per-station wording)."""
 
-def _factor(unit: str, dimension: str) -> float:
-    if unit in EXTRA_UNITS:
-        found, scale = EXTRA_UNITS[unit]
-        if found != dimension:
-            raise units.UnitError(f"unit {unit!r} measures {found}, expected {dimension}")
-        return scale
-    if dimension in ("linear_density", "inertia_per_length"):
-        known = [u for u, (d, _) in EXTRA_UNITS.items() if d == dimension]
-        raise units.UnitError(f"unknown unit {unit!r}; for {dimension} use one of: {', '.join(known)}")
-    return units.factor(unit, dimension)
+    error = SourceError
 
+    def unit_factor(self, unit: str, dimension: str) -> float:
+        if unit in EXTRA_UNITS:
+            found, scale = EXTRA_UNITS[unit]
+            if found != dimension:
+                raise units.UnitError(f"unit {unit!r} measures {found}, expected {dimension}")
+            return scale
+        if dimension in ("linear_density", "inertia_per_length"):
+            known = [u for u, (d, _) in EXTRA_UNITS.items() if d == dimension]
+            raise units.UnitError(f"unknown unit {unit!r}; for {dimension} use one of: {', '.join(known)}")
+        return units.factor(unit, dimension)
 
-class Node:
-    """A mapping of the source being read; knows its key path; rejects unknown keys."""
+    def shape_problem(self, want: tuple, got: tuple) -> str:
+        got_text = "a scalar" if got == () else f"{got[0] if len(got) == 1 else got} values"
+        want_text = "a scalar" if want == () else (f"{want[0]} values (one per station)" if len(want) == 1 else str(want))
+        return f"wrong length: expected {want_text}, got {got_text}"
 
-    def __init__(self, file: Path, data: Any, key: str = ""):
-        self.file, self.key = file, key
-        if not isinstance(data, dict):
-            raise SourceError(file, key, f"expected a mapping, got {type(data).__name__}")
-        self.data = data
-        self.used: set[str] = set()
-
-    def path(self, name: str) -> str:
-        return f"{self.key}.{name}" if self.key and name else (self.key or name)
-
-    def fail(self, name: str, problem: str):
-        raise SourceError(self.file, self.path(name), problem)
-
-    def has(self, name: str) -> bool:
-        return name in self.data
-
-    def raw(self, name: str, default: Any = ...) -> Any:
-        if name not in self.data:
-            if default is ...:
-                self.fail(name, "missing key")
-            return default
-        self.used.add(name)
-        return self.data[name]
-
-    def node(self, name: str, default: Any = ...) -> "Node | None":
-        value = self.raw(name, default)
-        if value is None:
-            return None
-        return Node(self.file, value, self.path(name))
-
-    def text(self, name: str, default: Any = ..., choices: tuple[str, ...] | None = None) -> str:
-        value = self.raw(name, default)
-        if value is None and default is None:
-            return None
-        if not isinstance(value, str):
-            self.fail(name, f"expected text, got {value!r}")
-        if choices and value not in choices:
-            self.fail(name, f"expected one of {', '.join(choices)}, got {value!r}")
-        return value
-
-    def boolean(self, name: str, default: Any = ...) -> bool:
-        value = self.raw(name, default)
-        if not isinstance(value, bool):
-            self.fail(name, f"expected true or false, got {value!r}")
-        return value
-
-    def number(self, name: str, default: Any = ..., positive: bool = False, nonneg: bool = False) -> float:
-        value = self.raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(name, f"expected a plain number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            self.fail(name, "must be a finite number")
-        if positive and value <= 0.0:
-            self.fail(name, f"must be positive, got {value}")
-        if nonneg and value < 0.0:
-            self.fail(name, f"must be >= 0, got {value}")
-        return value
-
-    def quantity(self, name: str, dimension: str, shape: tuple | None = None, default: Any = ...,
-                 positive: bool = False, nonneg: bool = False, broadcast: bool = False):
-        """A value with its unit in SI: a float, or an array of `shape`.
-
-        broadcast: a scalar is accepted for an array and repeated.
-        """
-        value = self.raw(name, default)
-        if default is not ... and value is default:
-            return default
-        if dimension == "dimensionless" and not isinstance(value, (str, dict)):
-            magnitude, unit = value, "1"
-        elif isinstance(value, str):
-            try:
-                magnitude, unit = units.split_quantity(value)
-            except ValueError as exc:
-                self.fail(name, str(exc))
-        elif isinstance(value, dict):
-            if set(value) != {"value", "unit"}:
-                self.fail(name, f"expected {{value: ..., unit: ...}}, got keys {sorted(value)}")
-            magnitude, unit = value["value"], str(value["unit"])
-        else:
-            self.fail(name, f"missing unit: write 'VALUE UNIT' or {{value: [...], unit: ...}}, got {value!r}")
-        try:
-            scale = _factor(unit, dimension)
-        except units.UnitError as exc:
-            self.fail(name, str(exc))
-        try:
-            array = np.array(magnitude, dtype=float)
-        except (TypeError, ValueError):
-            self.fail(name, f"expected numbers, got {magnitude!r}")
-        want = () if shape is None else tuple(shape)
-        if broadcast and array.shape == () and want != ():
-            array = np.full(want, float(array))
-        if array.shape != want:
-            got = "a scalar" if array.shape == () else f"{array.shape[0] if array.ndim == 1 else array.shape} values"
-            exp = "a scalar" if want == () else (f"{want[0]} values (one per station)" if len(want) == 1 else str(want))
-            self.fail(name, f"wrong length: expected {exp}, got {got}")
-        if not np.all(np.isfinite(array)):
-            self.fail(name, "values must be finite numbers")
-        array = array * scale
-        if positive and np.any(array <= 0.0):
-            self.fail(name, f"must be positive, got {magnitude}")
-        if nonneg and np.any(array < 0.0):
-            self.fail(name, f"must be >= 0, got {magnitude}")
-        return float(array) if shape is None else array
-
-    def finish(self):
-        unknown = sorted(set(map(str, self.data)) - self.used)
-        if unknown:
-            self.fail(unknown[0], f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})")
+    node = KeyedSection.section
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,6 @@ from __future__ import annotations
 import copy
 import re
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import yaml
@@ -17,6 +16,7 @@ import yaml
 from server.core.atmosphere import G0
 from server.core.params import ROW_NAMES_RIGID
 from server.vehicle import units
+from server.vehicle.keyed import KeyedError, KeyedSection, shape_text
 from server.vehicle.model import (
     RATE_TERMS_RIGID,
     STATIC_TERMS_RIGID,
@@ -34,114 +34,12 @@ DEFAULT_VEHICLE_PATH = VEHICLES_DIR / "waszak_schmidt_b1.yaml"
 RATE_TERMS = set(RATE_TERMS_RIGID)
 
 
-class VehicleError(ValueError):
+class VehicleError(KeyedError):
     """A vehicle file is unusable: names the file, the key and the problem."""
 
-    def __init__(self, file: Path | str, key: str, problem: str):
-        self.file, self.key, self.problem = str(file), key, problem
-        super().__init__(f"{file}: {key or '(top level)'}: {problem}")
 
-
-class Section:
-    """A mapping of the file being read, which knows its own key path."""
-
-    def __init__(self, file: Path, data: Any, key: str = ""):
-        self.file, self.key = file, key
-        if not isinstance(data, dict):
-            self.fail("", f"expected a mapping, got {type(data).__name__}")
-        self.data = data
-        self.used: set[str] = set()
-
-    def path(self, name: str) -> str:
-        return f"{self.key}.{name}" if self.key and name else (self.key or name)
-
-    def fail(self, name: str, problem: str):
-        raise VehicleError(self.file, self.path(name), problem)
-
-    def has(self, name: str) -> bool:
-        return name in self.data
-
-    def raw(self, name: str, default: Any = ...) -> Any:
-        if name not in self.data:
-            if default is ...:
-                self.fail(name, "missing key")
-            return default
-        self.used.add(name)
-        return self.data[name]
-
-    def section(self, name: str, default: Any = ...) -> Section | None:
-        value = self.raw(name, default)
-        if value is None:
-            return None
-        return Section(self.file, value, self.path(name))
-
-    def text(self, name: str, default: Any = ...) -> str:
-        value = self.raw(name, default)
-        if name not in self.data:
-            return value
-        if not isinstance(value, str):
-            self.fail(name, f"expected text, got {value!r}")
-        return value
-
-    def number(self, name: str, default: Any = ..., positive: bool = False) -> float:
-        value = self.raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(name, f"expected a plain number, got {value!r}")
-        value = float(value)
-        self._check_finite(name, np.array([value]))
-        if positive and value <= 0.0:
-            self.fail(name, f"must be positive, got {value}")
-        return value
-
-    def quantity(self, name: str, dimension: str, shape: tuple | None = None, default: Any = ...,
-                 positive: bool = False) -> Any:
-        """A value with its unit, converted to SI: a float, or an array of `shape`."""
-        value = self.raw(name, default)
-        if value is default and default is not ...:
-            return default
-        if dimension == "dimensionless" and not isinstance(value, (str, dict)):
-            magnitude, unit = value, "1"
-        elif isinstance(value, str):
-            try:
-                magnitude, unit = units.split_quantity(value)
-            except ValueError as exc:
-                self.fail(name, str(exc))
-        elif isinstance(value, dict):
-            if set(value) != {"value", "unit"}:
-                self.fail(name, f"expected {{value: ..., unit: ...}}, got keys {sorted(value)}")
-            magnitude, unit = value["value"], str(value["unit"])
-        else:
-            self.fail(name, f"missing unit: write it as 'VALUE UNIT' or {{value: ..., unit: ...}}, got {value!r}")
-        try:
-            scale = units.factor(unit, dimension)
-        except units.UnitError as exc:
-            self.fail(name, str(exc))
-        try:
-            array = np.array(magnitude, dtype=float)
-        except (TypeError, ValueError):
-            self.fail(name, f"expected numbers, got {magnitude!r}")
-        expected_shape = () if shape is None else shape
-        if array.shape != expected_shape:
-            self.fail(name, f"wrong shape: expected {_shape_text(expected_shape)}, got {_shape_text(array.shape)}")
-        self._check_finite(name, array)
-        array = array * scale
-        if positive and np.any(array <= 0.0):
-            self.fail(name, f"must be positive, got {magnitude}")
-        return float(array) if shape is None else array
-
-    def _check_finite(self, name: str, array: np.ndarray):
-        if not np.all(np.isfinite(array)):
-            self.fail(name, "values must be finite numbers")
-
-    def finish(self):
-        """Reject keys nobody read: a typo must not be silently ignored."""
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            self.fail(unknown[0], f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})")
-
-
-def _shape_text(shape: tuple) -> str:
-    return "a scalar" if shape == () else "(" + ", ".join(str(s) for s in shape) + ")"
+class Section(KeyedSection):
+    error = VehicleError
 
 
 def available_variants(path: Path | str) -> tuple[str, ...]:
@@ -432,7 +330,7 @@ def _generalized_forces(sec: Section, n_modes: int, surfaces: list[Control]):
         except (TypeError, ValueError):
             rows.fail(row, f"expected a list of {len(col_terms)} numbers, got {values!r}")
         if arr.shape != (len(col_terms),):
-            rows.fail(row, f"wrong shape: expected ({len(col_terms)},) to match the columns, got {_shape_text(arr.shape)}")
+            rows.fail(row, f"wrong shape: expected ({len(col_terms)},) to match the columns, got {shape_text(arr.shape)}")
         if not np.all(np.isfinite(arr)):
             rows.fail(row, "values must be finite numbers")
         r = row_names.index(row)
