@@ -24,7 +24,7 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 # ---------------------------------------------------------------- statuses
 STATUS_RUNNING = "running"
 STATUS_PAUSED = "paused"
-STATUS_FALLBACK = "fallback"  # lost pilot: holding trim controls (issue 6)
+STATUS_FALLBACK = "fallback"  # lost pilot or command timeout: holding the trim controls
 STATUS_DIVERGED = "diverged"  # state left the envelope or went non-finite: frozen
 STATUSES = (STATUS_RUNNING, STATUS_PAUSED, STATUS_FALLBACK, STATUS_DIVERGED)
 
@@ -183,6 +183,9 @@ EVENT_DIVERGED = "diverged"
 EVENT_OVERRUN = "overrun"
 EVENT_CMD_REJECTED = "cmd_rejected"
 EVENT_ERROR = "error"
+EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
+EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
+EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:
@@ -216,6 +219,8 @@ DIAG_FIELDS = (
     ("cmds_received", "1", "total command payloads taken from the network"),
     ("cmds_accepted", "1", "total commands applied"),
     ("cmds_rejected", "1", "total rejected commands by reason: {reason: count}"),
+    ("pilots", "1", "pilot stations present now (P/pilot/<id> liveliness tokens)"),
+    ("fallbacks", "1", "total times the server entered the fallback"),
 )
 
 
@@ -488,11 +493,18 @@ def parse_step_request(payload: bytes | None) -> int:
     obj = _parse_control_payload(payload)
     n = obj.get("n", 1)
     if type(n) is not int or not 1 <= n <= MAX_LOCKSTEP_STEPS:
-        raise ValueError(f"n must be an integer in [1, {MAX_LOCKSTEP_STEPS}], got {n!r}")
+        raise ValueError(f"n must be an integer in [1, {MAX_LOCKSTEP_STEPS}], got {str(n)[:40]}")
     unknown = set(obj) - {"n"}
     if unknown:
         raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n")
     return n
+
+
+def parse_empty_request(payload: bytes | None, control: str) -> None:
+    """`ctl/pause`, `ctl/resume`, `ctl/reset`: no payload (or `{}`); raises ValueError."""
+    obj = _parse_control_payload(payload)
+    if obj:
+        raise ValueError(f"ctl/{control} takes no fields, got {sorted(obj)[0][:40]!r}")
 
 
 def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | None]:
@@ -505,7 +517,7 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
     for key in ("altitude_m", "mach"):
         value = obj.get(key)
         if value is not None and (type(value) not in (int, float) or not math.isfinite(value)):
-            raise ValueError(f"{key} must be a finite number, got {value!r}")
+            raise ValueError(f"{key} must be a finite number, got {str(value)[:40]}")
         out.append(None if value is None else float(value))
     return out[0], out[1]
 
@@ -516,9 +528,15 @@ def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
     if len(payload) > MAX_CMD_BYTES:
         raise ValueError(f"request of {len(payload)} bytes > {MAX_CMD_BYTES}")
     try:
-        obj = json.loads(bytes(payload).decode("utf-8"), parse_constant=_reject_constant_value)
+        text = bytes(payload).decode("utf-8")
+        if text.count("[") + text.count("{") > MAX_BRACKETS:
+            raise ValueError("request nested too deep")
+        obj = json.loads(text, parse_constant=_reject_constant_value, parse_float=_finite_float,
+                         parse_int=_bounded_int, object_pairs_hook=_unique_pairs)
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
         raise ValueError(f"request is not JSON: {e}") from None
+    except _Reject as r:
+        raise ValueError(f"bad request ({r.rejection.reason}): {r.rejection.detail}") from None
     if not isinstance(obj, dict):
         raise ValueError("request must be a JSON object")
     return obj

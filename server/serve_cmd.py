@@ -38,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="lateness the loop catches up by running steps back to back; beyond it an overrun is counted",
     )
     parser.add_argument("--paused", action="store_true", help="start paused (lockstep through ctl/step)")
+    parser.add_argument(
+        "--cmd-timeout",
+        type=float,
+        metavar="T",
+        help="fall back to the trim controls (status fallback) when no valid command arrived for T s of sim time; "
+        "default: no timeout (the fallback then follows only the pilot's liveliness token)",
+    )
     parser.add_argument("--altitude-m", type=float, help="initial trim altitude (default: the vehicle's)")
     parser.add_argument("--mach", type=float, help="initial trim Mach number (default: the vehicle's)")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
@@ -129,10 +136,10 @@ def run(args: argparse.Namespace) -> int:
         speed=args.speed,
         publish_every=args.publish_every,
         max_catchup_s=args.max_catchup_ms / 1e3,
+        cmd_timeout_s=args.cmd_timeout,
+        paused=args.paused,
         log=lambda line: print(line, file=sys.stderr, flush=True),
     )
-    if args.paused:
-        server.status = P.STATUS_PAUSED
     if args.rt_priority:
         _set_rt_priority(args.rt_priority)  # before open: zenoh's I/O threads inherit it
     try:
@@ -192,4 +199,6 @@ def _check_args(args: argparse.Namespace) -> str | None:
         return f"--rt-priority must be in [0, 99], got {args.rt_priority}"
     if args.duration is not None and not args.duration > 0:
         return "--duration must be positive"
+    if args.cmd_timeout is not None and not (args.cmd_timeout >= 1.0 / args.rate and args.cmd_timeout < 1e9):
+        return f"--cmd-timeout must be at least one step ({1.0 / args.rate:g} s), got {args.cmd_timeout:g}"
     return None

@@ -70,6 +70,20 @@ def build_config(
 STATE_TX_QUEUE_BATCHES = 16
 
 
+# Robustness limits the server always applies (unless a --zenoh-config file
+# sets the key to something other than zenoh's default):
+# - the largest message zenoh reassembles for us (default 1 GiB).  Commands are
+#   refused above 4 KiB by the server itself (counted as too_large); zenoh
+#   drops anything above this bound before it reaches Python at all.
+# - how long a DROP publication waits for room in a full transmit queue before
+#   dropping (zenoh's default: 1 ms per put, per stuck subscriber -- a full
+#   step budget at 1 kHz).  Zero: a stuck consumer costs the loop nothing.
+SERVER_LIMITS = {
+    "transport/link/rx/max_message_size": (2**30, 16 * 2**20),
+    "transport/link/tx/queue/congestion_control/drop/wait_before_drop": (1000, 0),
+}
+
+
 def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     """The server: a peer listening on the loopback by default."""
     config = build_config(
@@ -77,6 +91,9 @@ def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     )
     if config_file is None:
         _insert(config, "transport/link/tx/queue/size/interactive_high", STATE_TX_QUEUE_BATCHES)
+    for key, (zenoh_default, ours) in SERVER_LIMITS.items():
+        if json.loads(config.get_json(key)) == zenoh_default:
+            _insert(config, key, ours)
     return config
 
 
