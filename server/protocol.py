@@ -179,7 +179,9 @@ EVENT_PAUSED = "paused"
 EVENT_RESUMED = "resumed"
 EVENT_RESET = "reset"
 EVENT_TRIMMED = "trimmed"
-EVENT_DIVERGED = "diverged"
+EVENT_DIVERGED = "diverged"  # `variable`: the state field out of the envelope, or the non-finite one
+# What the vehicle file's envelope bounds (a `diverged` event's `variable`).
+ENVELOPE_VARIABLES = ("airspeed_mps", "altitude_m", "alpha_rad", "beta_rad", "omega_body_radps", "eta")
 EVENT_OVERRUN = "overrun"
 EVENT_CMD_REJECTED = "cmd_rejected"
 EVENT_ERROR = "error"

@@ -21,6 +21,7 @@ paused (lockstep via ctl/step), running (paced steps).
 from __future__ import annotations
 
 import collections
+import gc
 import math
 import threading
 import time
@@ -265,6 +266,10 @@ class SimServer:
     # ------------------------------------------------------------ the loop
     def serve(self) -> str:
         """Run until request_stop; returns the stop reason."""
+        # Everything alive now (modules, numba, the vehicle) lives for the whole run:
+        # out of the collector's sight, a full collection no longer walks it (~30 ms).
+        gc.collect()
+        gc.freeze()
         self._publish_state()  # ready: the first state is out
         self._event(P.EVENT_STARTED, self._describe(), force=True)
         self.pacer.anchor()
@@ -302,7 +307,8 @@ class SimServer:
         done = self.sim.step(1)
         self.total_steps += done
         if done < 1 or not self.sim.status_ok:
-            self._diverge(self.sim.diverged_reason or "simulation stopped")
+            reason = self.sim.diverged_reason or "simulation stopped"
+            self._diverge(f"{reason} out of the envelope" if reason in P.ENVELOPE_VARIABLES else reason, variable=reason)
             return False
         self.steps_since_cmd += 1
         if self.cmd_timeout_steps is not None and self.steps_since_cmd >= self.cmd_timeout_steps \
@@ -314,7 +320,7 @@ class SimServer:
             if self._since_publish >= self.publish_every:
                 self._publish_state()
         self.work.add(time.perf_counter() - t0)
-        return True
+        return not self.diverged  # publishing may find a non-finite output
 
     # ------------------------------------------------------------ inputs
     def _poll_inputs(self) -> None:
@@ -376,9 +382,14 @@ class SimServer:
         try:
             payload = P.encode_state(msg)
         except P.NonFiniteError as e:
+            # The kernel keeps x finite and in the envelope; this is the last line of
+            # defence (an output went non-finite): freeze, and show the last good state.
             if not self.diverged:
-                self._diverge(f"non-finite value in {e.path}", publish=False)
-            return None
+                self._diverge(f"non-finite value in {e.path}", publish=False, variable=e.path)
+            if self.last_state is None:
+                return None
+            msg = {**self.last_state, "seq": self.seq, "status": self.status}
+            payload = P.encode_state(msg)
         self.state_pub.put(payload)
         self.seq += 1
         self.last_state = msg
@@ -453,10 +464,10 @@ class SimServer:
             self._publish_state()
         self._event(kind, message, force=True, **extra)
 
-    def _diverge(self, reason: str, publish: bool = True) -> None:
+    def _diverge(self, reason: str, publish: bool = True, variable: str | None = None) -> None:
         self.diverged = True
-        self._set_status(P.EVENT_DIVERGED, f"simulation diverged: {reason}; frozen until reset or trim", publish,
-                         variable=reason)
+        self._set_status(P.EVENT_DIVERGED, f"simulation diverged: {reason}; frozen at the last good state until "
+                         "reset or trim", publish, variable=variable or reason)
 
     # ------------------------------------------------------------ queries
     def _serve_queries(self) -> None:
@@ -481,9 +492,7 @@ class SimServer:
                     payload = P.encode(body)
                 except P.NonFiniteError as e:
                     payload = P.encode(P.reply_error(f"reply held a non-finite value in {e.path}"))
-                # DROP: a querier that stopped reading loses its reply, the loop never waits for it
-                query.reply(key, payload, encoding=zenoh.Encoding.APPLICATION_JSON,
-                            congestion_control=zenoh.CongestionControl.DROP)
+                query.reply(key, payload, encoding=zenoh.Encoding.APPLICATION_JSON)
         except zenoh.ZError as e:
             self.log(f"[{self.keys.name}] could not reply to {key}: {e}")
         finally:

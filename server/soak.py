@@ -6,9 +6,9 @@
 Starts, each in its own process and on a free loopback port: `flexflight
 serve` (realtime, --rate), `flexflight record --out` for the whole run,
 `flexflight script` cycling through examples/maneuvers/*.yaml in real time
-(each one resets the server, flies, writes its CSV/NPZ), and a bare 1 kHz
-sleep probe (server.bench_server.probe_child) that measures the platform's own
-stalls at the same time.  This process samples the server's resident memory
+(each one resets the server, flies, writes its CSV/NPZ), and a probe: a
+1 kHz sleep loop with 100 us of work per tick (about the loop's duty cycle)
+that measures the platform's own stalls at the same time.  This process samples the server's resident memory
 once a second (psutil) and keeps every diag message.
 
 Pass criteria (exit status 0 when all hold, 1 otherwise):
@@ -18,8 +18,9 @@ Pass criteria (exit status 0 when all hold, 1 otherwise):
   beyond its 100 ms catch-up bound) during the run are no more than the
   probe's stalls beyond 100 ms at the same time;
 - sim time locked to wall time: steps x dt + slipped time equals wall time
-  over the run within 0.1 s, and every diag window's |sim - wall| stays
-  under the catch-up bound;
+  over the run within 0.1 s, and |sim - wall| stays under the catch-up bound
+  in every diag window without an overrun (an overrun lags by the stall
+  itself until the loop re-anchors; those are judged by the overrun count);
 - the server never diverged or reported an error, every scripted maneuver
   and the recorder exited 0, the server stopped cleanly.
 """
@@ -70,9 +71,13 @@ def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 2
 
 
 # ---------------------------------------------------------------- tools for the reliability tests
-def stall_probe_child(period_s: float = 1e-3, threshold_s: float = 0.005) -> None:
-    """A bare sleep loop until SIGTERM; then prints, as JSON, every wake-up later than
-    threshold_s as [time.monotonic(), lateness_s] (CLOCK_MONOTONIC: comparable across processes)."""
+PROBE_WORK_S = 1e-4  # the probe's work per tick: about the server loop's duty cycle at 1 kHz
+
+
+def stall_probe_child(period_s: float = 1e-3, threshold_s: float = 0.005, work_s: float = 0.0) -> None:
+    """A 1 kHz sleep loop (with work_s of busy work per tick) until SIGTERM; then prints,
+    as JSON, every wake-up later than threshold_s as [time.monotonic(), lateness_s]
+    (CLOCK_MONOTONIC: comparable across processes)."""
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     late: list[list[float]] = []
@@ -86,7 +91,9 @@ def stall_probe_child(period_s: float = 1e-3, threshold_s: float = 0.005) -> Non
         t = now()
         if t - next_t > threshold_s:
             late.append([next_t, t - next_t])
-        next_t = max(next_t + period_s, t)  # no catch-up burst: measure each wake-up
+        while now() - t < work_s:
+            pass
+        next_t = max(next_t + period_s, t)  # no catch-up burst: each stall counts once
     print(json.dumps(late), flush=True)
 
 
@@ -98,12 +105,14 @@ class StallProbe:
         probe.stalls(t0, t1, over_s=0.1)   # late wake-ups beyond 100 ms between monotonic t0 and t1
     """
 
-    def __init__(self) -> None:
+    def __init__(self, work_s: float = 0.0) -> None:
+        self.work_s = work_s
         self.late: list[tuple[float, float]] = []
         self._proc: subprocess.Popen | None = None
 
     def __enter__(self) -> "StallProbe":
-        self._proc = subprocess.Popen([sys.executable, "-c", "from server.soak import stall_probe_child; stall_probe_child()"],
+        code = f"from server.soak import stall_probe_child; stall_probe_child(work_s={self.work_s!r})"
+        self._proc = subprocess.Popen([sys.executable, "-c", code],
                                       cwd=SOURCE_ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                                       start_new_session=True)
         self._proc.stdout.readline()
@@ -183,10 +192,8 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
             client.subscribe_events(callback=lambda e: events.__setitem__(e["kind"], events.get(e["kind"], 0) + 1))
             recorder = _popen([*cli, "record", *conn, "--out", str(work / "soak.rrd"), "--quiet"], work / "record.log")
             procs.append(recorder)
-            probe = subprocess.Popen(
-                [py, "-c", f"from server.bench_server import probe_child; probe_child({seconds!r})"],
-                cwd=SOURCE_ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, start_new_session=True)
-            procs.append(probe)
+            probe = StallProbe(work_s=PROBE_WORK_S).__enter__()
+            procs.append(probe._proc)
             maneuvers = sorted(glob.glob(str(SOURCE_ROOT / "examples" / "maneuvers" / "*.yaml")))
             t0 = time.monotonic()
             t_end = t0 + seconds
@@ -227,8 +234,9 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
             diag_end = list(diags)
             stop.set()
             flyer.join(30.0)
+            probe.__exit__(None, None, None)
+            t_probe_end = time.monotonic()
             recorder_rc = _stop(recorder)
-            probe_out, _ = probe.communicate(timeout=seconds + 60.0)
         finally:
             client.close()
         server_rc = _stop(server, signal.SIGTERM)
@@ -240,7 +248,14 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
                     os.killpg(p.pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
-    probe_fig = json.loads(probe_out.strip().splitlines()[-1])
+    probe_late = [d for t, d in probe.late if t0 <= t <= t_end]
+    probe_fig = {
+        "probe_s": round(t_probe_end - t0, 1),
+        "probe_work_us": PROBE_WORK_S * 1e6,
+        "probe_late_over_5ms": len(probe_late),
+        "probe_late_over_100ms": sum(1 for d in probe_late if d > 0.1),
+        "probe_late_max_ms": round(max(probe_late, default=0.0) * 1e3, 1),
+    }
     return _figures(seconds, rate_hz, rss, diag_end, events, scripts, probe_fig, recorder_rc, server_rc, work)
 
 
@@ -270,6 +285,9 @@ def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, 
         "min_window_rate_hz": round(min(d["achieved_rate_hz"] for d in windows), 2),
         "lock_error_s": round(steps / rate_hz + slipped - wall, 4),
         "max_abs_sim_minus_wall_s": round(max(d["max_abs_sim_minus_wall_s"] for d in windows), 4),
+        # an overrun window lags by the stall itself before the loop re-anchors: judged by the overrun count
+        "max_abs_sim_minus_wall_no_overrun_s": round(max([d["max_abs_sim_minus_wall_s"] for p, d in zip(diags, windows)
+                                                          if d["overruns"] == p["overruns"]] or [0.0]), 4),
         "overruns": last["overruns"] - first["overruns"],
         "slipped_s": round(slipped, 4),
         "late_events": last["late_events"] - first["late_events"],
@@ -300,8 +318,8 @@ def check(f: dict) -> list[str]:
         failed.append(f"{f['overruns']} overrun(s) beyond the platform's {platform} stall(s) over 100 ms")
     if not abs(f["lock_error_s"]) <= LOCK_TOLERANCE_S:
         failed.append(f"sim time off wall time by {f['lock_error_s']:+.3f} s over the run")
-    if not f["max_abs_sim_minus_wall_s"] <= MAX_CATCHUP_S:
-        failed.append(f"|sim - wall| reached {f['max_abs_sim_minus_wall_s']:.3f} s in a window")
+    if not f["max_abs_sim_minus_wall_no_overrun_s"] <= MAX_CATCHUP_S:
+        failed.append(f"|sim - wall| reached {f['max_abs_sim_minus_wall_no_overrun_s']:.3f} s in a window without overrun")
     for kind in ("diverged", "error"):
         if f["events"].get(kind):
             failed.append(f"{f['events'][kind]} {kind} event(s)")
@@ -323,11 +341,13 @@ def report(f: dict) -> str:
         f"  memory: RSS {f['rss_early_mib']:.1f} MiB -> {f['rss_late_mib']:.1f} MiB ({f['rss_growth_pct']:+.2f} %), "
         f"max {f['rss_max_mib']:.1f} MiB",
         f"  rate: {f['achieved_rate_hz']:.3f} Hz over {f['wall_s']:.0f} s (lowest 1 s window {f['min_window_rate_hz']:.1f} Hz)",
-        f"  lock: steps*dt + slipped - wall = {f['lock_error_s']:+.4f} s; max |sim - wall| {f['max_abs_sim_minus_wall_s'] * 1e3:.1f} ms",
+        f"  lock: steps*dt + slipped - wall = {f['lock_error_s']:+.4f} s; max |sim - wall| "
+        f"{f['max_abs_sim_minus_wall_no_overrun_s'] * 1e3:.1f} ms in windows without overrun "
+        f"({f['max_abs_sim_minus_wall_s'] * 1e3:.1f} ms in all)",
         f"  overruns {f['overruns']} (platform probe stalls > 100 ms: {p['probe_late_over_100ms']}), "
         f"late events {f['late_events']} (probe > 5 ms: {p['probe_late_over_5ms']}), slipped {f['slipped_s']:.3f} s",
         f"  loop work p99 {f['work_p99_us_median']:.0f} us (median of windows), max {f['work_max_us']:.0f} us; "
-        f"probe late p99 {p['probe_late_p99_ms']:.2f} ms, max {p['probe_late_max_ms']:.1f} ms",
+        f"probe ({p['probe_work_us']:.0f} us of work per 1 ms tick) latest wake-up {p['probe_late_max_ms']:.1f} ms",
         f"  recorder rc {f['recorder_rc']}, {f['recording_mib']:.1f} MiB recorded; server rc {f['server_rc']}; "
         f"events {f['events']}",
     ])

@@ -76,8 +76,9 @@ STATE_TX_QUEUE_BATCHES = 16
 #   refused above 4 KiB by the server itself (counted as too_large); zenoh
 #   drops anything above this bound before it reaches Python at all.
 # - how long a DROP publication waits for room in a full transmit queue before
-#   dropping (zenoh's default: 1 ms per put, per stuck subscriber -- a full
-#   step budget at 1 kHz).  Zero: a stuck consumer costs the loop nothing.
+#   dropping.  zenoh's default makes the put that meets a newly full queue wait
+#   1 ms (a whole step at 1 kHz; while the queue stays full later puts drop at
+#   once).  Zero: a consumer that stops reading never makes the loop wait.
 SERVER_LIMITS = {
     "transport/link/rx/max_message_size": (2**30, 16 * 2**20),
     "transport/link/tx/queue/congestion_control/drop/wait_before_drop": (1000, 0),
