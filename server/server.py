@@ -180,6 +180,7 @@ class SimServer:
         self._event_budget_t = self._t_start
         self._events_suppressed = 0
         self._overruns_reported = 0
+        self._slipped_reported = 0.0
         self.session: zenoh.Session | None = None
 
     # ------------------------------------------------------------ status
@@ -450,12 +451,16 @@ class SimServer:
         overruns = self.pacer.counters.overruns
         if overruns != self._overruns_reported:
             new = overruns - self._overruns_reported
+            slipped = self.pacer.counters.slipped_s
             self._overruns_reported = overruns
             self._event(
                 P.EVENT_OVERRUN,
-                f"loop late beyond the catch-up bound ({new} overrun(s), {self.pacer.counters.slipped_s:.3f} s slipped in total)",
+                f"loop late beyond the catch-up bound ({new} overrun(s), {slipped:.3f} s slipped in total)",
                 overruns=overruns,
+                new=new,
+                slipped_s=slipped - self._slipped_reported,  # this time: the stall ended just now
             )
+            self._slipped_reported = slipped
 
     # ------------------------------------------------------------ status changes
     def _set_status(self, kind: str, message: str, publish: bool = True, **extra: Any) -> None:

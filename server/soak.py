@@ -14,9 +14,10 @@ once a second (psutil) and keeps every diag message.
 Pass criteria (exit status 0 when all hold, 1 otherwise):
 - memory flat: median RSS of the last window within 5 % of the first window
   after warm-up (windows: 10 % of the run, at least 10 s; warm-up the same);
-- no overrun beyond the platform baseline: the server's overruns (stalls
-  beyond its 100 ms catch-up bound) during the run are no more than the
-  probe's stalls beyond 100 ms at the same time;
+- no overrun beyond the platform baseline: every overrun of the server (a
+  stall beyond its 100 ms catch-up bound) falls on a moment when the probe
+  beside it was stalled too (woke up more than 20 ms late): the machine's
+  stall, not the server's;
 - sim time locked to wall time: steps x dt + slipped time equals wall time
   over the run within 0.1 s, and |sim - wall| stays under the catch-up bound
   in every diag window without an overrun (an overrun lags by the stall
@@ -46,6 +47,7 @@ SOURCE_ROOT = Path(__file__).resolve().parents[1]
 MAX_CATCHUP_S = 0.1  # the server's default catch-up bound
 RSS_GROWTH_LIMIT_PCT = 5.0
 LOCK_TOLERANCE_S = 0.1
+PROBE_STALL_S = 0.02  # a probe wake-up this late marks a platform stall
 
 
 def _free_port() -> int:
@@ -180,6 +182,7 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
     procs: list[subprocess.Popen] = [server]
     diags: list[dict] = []
     events: dict[str, int] = {}
+    overrun_events: list[tuple[float, float, int]] = []
     rss: list[tuple[float, int]] = []
     scripts: list[dict] = []
     stop = threading.Event()
@@ -189,7 +192,14 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
             client.wait_for_server(120.0)
             client.info(timeout_s=30.0)
             client.subscribe_diag(callback=diags.append)
-            client.subscribe_events(callback=lambda e: events.__setitem__(e["kind"], events.get(e["kind"], 0) + 1))
+            clock_offset = time.time() - time.monotonic()
+
+            def on_event(e: dict) -> None:
+                events[e["kind"]] = events.get(e["kind"], 0) + 1
+                if e["kind"] == "overrun":  # when the stall ended, on the monotonic clock, and how long it was
+                    overrun_events.append((e["wall_time"] - clock_offset, e.get("slipped_s", 0.0), e.get("new", 1)))
+
+            client.subscribe_events(callback=on_event)
             recorder = _popen([*cli, "record", *conn, "--out", str(work / "soak.rrd"), "--quiet"], work / "record.log")
             procs.append(recorder)
             probe = StallProbe(work_s=PROBE_WORK_S).__enter__()
@@ -249,12 +259,24 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
                 except ProcessLookupError:
                     pass
     probe_late = [d for t, d in probe.late if t0 <= t <= t_end]
+    # An overrun is the platform's when the probe beside the server was stalled
+    # (> PROBE_STALL_S late) at the same moment: the server's stall spans
+    # [end - slipped - catch-up bound, end].
+    unexplained = []
+    for end, slipped, n in overrun_events:
+        if not t0 <= end <= t_end + 1.0:
+            continue
+        begin = end - slipped - MAX_CATCHUP_S
+        if not any(d > PROBE_STALL_S and t < end + 0.05 and t + d > begin - 0.05 for t, d in probe.late):
+            unexplained.append({"at_s": round(end - t0, 2), "slipped_s": round(slipped, 3), "overruns": n})
     probe_fig = {
         "probe_s": round(t_probe_end - t0, 1),
         "probe_work_us": PROBE_WORK_S * 1e6,
         "probe_late_over_5ms": len(probe_late),
+        "probe_late_over_20ms": sum(1 for d in probe_late if d > PROBE_STALL_S),
         "probe_late_over_100ms": sum(1 for d in probe_late if d > 0.1),
         "probe_late_max_ms": round(max(probe_late, default=0.0) * 1e3, 1),
+        "overruns_unexplained": unexplained,
     }
     return _figures(seconds, rate_hz, rss, diag_end, events, scripts, probe_fig, recorder_rc, server_rc, work)
 
@@ -313,9 +335,10 @@ def check(f: dict) -> list[str]:
     failed = []
     if not f["rss_growth_pct"] < RSS_GROWTH_LIMIT_PCT:
         failed.append(f"resident memory grew {f['rss_growth_pct']:.2f} % (limit {RSS_GROWTH_LIMIT_PCT:g} %)")
-    platform = f["probe"]["probe_late_over_100ms"]
-    if f["overruns"] > platform:
-        failed.append(f"{f['overruns']} overrun(s) beyond the platform's {platform} stall(s) over 100 ms")
+    unexplained = f["probe"]["overruns_unexplained"]
+    if unexplained:
+        failed.append(f"{sum(u['overruns'] for u in unexplained)} overrun(s) while the platform probe was not "
+                      f"stalled: {unexplained}")
     if not abs(f["lock_error_s"]) <= LOCK_TOLERANCE_S:
         failed.append(f"sim time off wall time by {f['lock_error_s']:+.3f} s over the run")
     if not f["max_abs_sim_minus_wall_no_overrun_s"] <= MAX_CATCHUP_S:
@@ -344,7 +367,9 @@ def report(f: dict) -> str:
         f"  lock: steps*dt + slipped - wall = {f['lock_error_s']:+.4f} s; max |sim - wall| "
         f"{f['max_abs_sim_minus_wall_no_overrun_s'] * 1e3:.1f} ms in windows without overrun "
         f"({f['max_abs_sim_minus_wall_s'] * 1e3:.1f} ms in all)",
-        f"  overruns {f['overruns']} (platform probe stalls > 100 ms: {p['probe_late_over_100ms']}), "
+        f"  overruns {f['overruns']}, {sum(u['overruns'] for u in p['overruns_unexplained'])} of them without a "
+        f"platform stall at the same time (probe stalls > 20 ms: {p['probe_late_over_20ms']}, "
+        f"> 100 ms: {p['probe_late_over_100ms']}), "
         f"late events {f['late_events']} (probe > 5 ms: {p['probe_late_over_5ms']}), slipped {f['slipped_s']:.3f} s",
         f"  loop work p99 {f['work_p99_us_median']:.0f} us (median of windows), max {f['work_max_us']:.0f} us; "
         f"probe ({p['probe_work_us']:.0f} us of work per 1 ms tick) latest wake-up {p['probe_late_max_ms']:.1f} ms",

@@ -171,3 +171,9 @@ def test_bad_consumer_does_not_slow_the_loop(srv, mode):
     assert with_it >= 0.95 * base, attempts
     assert status == P.STATUS_RUNNING
     assert len(seqs) >= 0.98 * span  # the other consumers are not held back either
+
+
+def test_no_exception_escaped_in_the_server(srv):
+    """Runs last in this module: every bad consumer above went through this one server."""
+    assert srv.running()
+    assert "Traceback" not in srv.log_text(), srv.log_text()[-3000:]

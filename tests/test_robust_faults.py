@@ -122,6 +122,7 @@ def fly_then_lose_pilot(srv, sig: int, *pilot_args: str) -> dict:
             cleared = events.wait_for(lambda e: e["kind"] == P.EVENT_FALLBACK_CLEARED, timeout_s=5.0)
         finally:
             kill_group(pilot)
+    assert srv.running() and "Traceback" not in srv.log_text(), srv.log_text()[-3000:]
     return {"t_signal": t_signal, "event": ev, "t_arrival": t_arrival, "back": back, "info": info, "diag": diag,
             "resumed": resumed, "cleared": cleared}
 

@@ -329,3 +329,12 @@ def test_bad_control_requests_are_refused_and_change_nothing(srv):
     assert all(b > a for a, b in zip(ts, ts[1:]))  # kept stepping, never reset or re-trimmed
     assert all(s["status"] == P.STATUS_RUNNING and all_finite(s) for s in during)
     print(f"\n{len(bad)} bad control requests refused, e.g. {replies[4]['error']!r}, {replies[10]['error'][:90]!r}")
+
+
+def test_no_exception_escaped_in_the_server(srv):
+    """Runs last in this module: everything above went through this one server."""
+    with srv.client() as c:
+        assert c.info()["status"] == P.STATUS_RUNNING
+    assert srv.running()
+    log = srv.log_text()
+    assert "Traceback" not in log and "Error" not in log.replace("TrimError", ""), log[-3000:]
