@@ -226,6 +226,16 @@ class SimServer:
             priority=STATE_PRIORITY,
             express=False,  # batch under back-pressure (a catch-up burst), sent at once when idle
         )
+        # Lockstep (paused, stepped by ctl/step): the client sets the pace, so no
+        # state may be dropped -- a scripted run must see every step.  BLOCK
+        # here; zenoh closes a link that stays blocked (a stuck peer).
+        self.state_pub_lockstep = s.declare_publisher(
+            self.keys.state,
+            encoding=json_enc,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            priority=STATE_PRIORITY,
+            express=False,
+        )
         # Diag and events too: DROP, never BLOCK -- a stuck subscriber must not
         # stall the loop (they are a few messages a second; queues rarely fill).
         drop = zenoh.CongestionControl.DROP
@@ -391,7 +401,7 @@ class SimServer:
                 return None
             msg = {**self.last_state, "seq": self.seq, "status": self.status}
             payload = P.encode_state(msg)
-        self.state_pub.put(payload)
+        (self.state_pub_lockstep if self.paused else self.state_pub).put(payload)
         self.seq += 1
         self.last_state = msg
         return msg
