@@ -164,7 +164,8 @@ class DiagLog:
         return self.items[j][1][field] - self.items[i][1][field]
 
 
-def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = None, log=print) -> dict:
+def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = None, server_args: tuple[str, ...] = (),
+             log=print) -> dict:
     """Run the soak for `seconds` (measured part); returns the figures (see `check`)."""
     import psutil
 
@@ -177,8 +178,8 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
     prefix, name = f"soak-{uuid.uuid4().hex[:8]}", "soak"
     conn = ["--connect", endpoint, "--prefix", prefix, "--name", name]
     cli = [py, "-m", "server.cli"]
-    server = _popen([*cli, "serve", "--listen", endpoint, "--prefix", prefix, "--name", name, "--rate", str(rate_hz)],
-                    work / "server.log")
+    server = _popen([*cli, "serve", "--listen", endpoint, "--prefix", prefix, "--name", name, "--rate", str(rate_hz),
+                     *server_args], work / "server.log")
     procs: list[subprocess.Popen] = [server]
     diags: list[dict] = []
     events: dict[str, int] = {}
@@ -278,7 +279,9 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
         "probe_late_max_ms": round(max(probe_late, default=0.0) * 1e3, 1),
         "overruns_unexplained": unexplained,
     }
-    return _figures(seconds, rate_hz, rss, diag_end, events, scripts, probe_fig, recorder_rc, server_rc, work)
+    figures = _figures(seconds, rate_hz, rss, diag_end, events, scripts, probe_fig, recorder_rc, server_rc, work)
+    figures["server_args"] = list(server_args)
+    return figures
 
 
 def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, server_rc, work: Path) -> dict:
@@ -360,7 +363,8 @@ def check(f: dict) -> list[str]:
 def report(f: dict) -> str:
     p = f["probe"]
     return "\n".join([
-        f"soak {f['seconds']:g} s at {f['rate_hz']:g} Hz with recorder + scripted client ({f['scripts_run']} maneuvers)",
+        f"soak {f['seconds']:g} s at {f['rate_hz']:g} Hz {' '.join(f.get('server_args', []))} with recorder + "
+        f"scripted client ({f['scripts_run']} maneuvers)",
         f"  memory: RSS {f['rss_early_mib']:.1f} MiB -> {f['rss_late_mib']:.1f} MiB ({f['rss_growth_pct']:+.2f} %), "
         f"max {f['rss_max_mib']:.1f} MiB",
         f"  rate: {f['achieved_rate_hz']:.3f} Hz over {f['wall_s']:.0f} s (lowest 1 s window {f['min_window_rate_hz']:.1f} Hz)",
@@ -386,11 +390,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=1000.0, metavar="HZ")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     parser.add_argument("--workdir", metavar="DIR", help="keep logs, recording and script outputs here")
+    parser.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                        help="run the server with --rt-priority N (SCHED_FIFO; a loaded machine preempts it less)")
     args = parser.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else 60.0 * (args.minutes if args.minutes is not None else 10.0)
     if not seconds >= 30.0:
         parser.error("the soak needs at least 30 s")
-    figures = run_soak(seconds, rate_hz=args.rate, workdir=args.workdir)
+    server_args = ("--rt-priority", str(args.rt_priority)) if args.rt_priority else ()
+    figures = run_soak(seconds, rate_hz=args.rate, workdir=args.workdir, server_args=server_args)
     failed = check(figures)
     figures["failed"] = failed
     print(report(figures))
