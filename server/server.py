@@ -9,8 +9,11 @@ ones waits for the loop: a latest-value slot the loop takes at the next step
 boundary.  So a flood of bad messages costs the loop nothing, every message
 is counted, and a valid command followed by garbage within one step still
 applies.  Pilot liveliness changes are only recorded by their callback; the
-loop acts on them.  Every publisher and every query reply uses
-CongestionControl.DROP, so a slow or stuck subscriber never blocks the loop.
+loop acts on them.  In real time every publisher uses CongestionControl.DROP
+(and zenoh_config sets wait_before_drop to 0), so a slow or stuck subscriber
+never blocks the loop; replies to a querier that stopped reading were
+measured not to either (tests/test_robust_consumers.py).  In lockstep states
+go out with BLOCK: the client sets the pace there and must see every step.
 
 Statuses (what `status` says, first match wins): diverged (frozen at the last
 good state until reset/trim), fallback (lost pilot or command timeout:

@@ -90,12 +90,15 @@ def consumer_child(endpoint: str, prefix: str, name: str, mode: str) -> None:
             sub.recv()
             time.sleep(0.005)
     sub = session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(1))  # never read
+    print("ready", flush=True)
     if mode == "stuck_querier":
-        time.sleep(1.0)  # its transmit queue at the server is full of states by now
-        for _ in range(20):  # replies pile up behind the unread states
+        import sys
+
+        sys.stdin.readline()  # the test says when the server's socket to us is full
+        for _ in range(100):  # the replies meet a full queue, behind the unread states
             session.get(keys.info, handler=zenoh.handlers.FifoChannel(1), timeout=60.0)
             session.get(keys.ctl("pause") + "x", handler=zenoh.handlers.FifoChannel(1), timeout=60.0)
-    print("ready", flush=True)
+        print("asked", flush=True)
     time.sleep(3600)
     del sub
 
@@ -103,8 +106,8 @@ def consumer_child(endpoint: str, prefix: str, name: str, mode: str) -> None:
 def start_consumer(srv, mode: str) -> subprocess.Popen:
     code = (f"from tests.test_robust_consumers import consumer_child; "
             f"consumer_child({srv.endpoint!r}, {srv.prefix!r}, {srv.name!r}, {mode!r})")
-    proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
     line = proc.stdout.readline()
     assert line.strip() == "ready", line + proc.stdout.read()
     if mode == "stopped":
@@ -143,6 +146,10 @@ def test_bad_consumer_does_not_slow_the_loop(srv, mode):
                 proc = start_consumer(srv, mode)
                 try:
                     fill_s, queued = wait_congested(srv, proc)  # from here on zenoh drops for it
+                    if mode == "stuck_querier":
+                        proc.stdin.write("go\n")
+                        proc.stdin.flush()
+                        assert proc.stdout.readline().strip() == "asked"
                     m0 = len(log.items) - 1
                     log.wait_count(m0 + 4)
                     m1 = m0 + 3
