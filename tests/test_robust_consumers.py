@@ -75,6 +75,8 @@ def consumer_child(endpoint: str, prefix: str, name: str, mode: str) -> None:
         session = zenoh.open(client_config(connect=[endpoint]))
         session.declare_subscriber(keys.state, zenoh.handlers.Callback(
             lambda smp: got.append((time.monotonic(), json.loads(smp.payload.to_bytes())["seq"])), indirect=False))
+        while not got:
+            time.sleep(0.01)
         print("ready", flush=True)
         while not stop:
             time.sleep(0.05)
@@ -85,11 +87,13 @@ def consumer_child(endpoint: str, prefix: str, name: str, mode: str) -> None:
     session = zenoh.open(config)
     if mode == "slow":  # 5 ms of work per message; its small queue pushes back into zenoh
         sub = session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(16))
+        sub.recv()
         print("ready", flush=True)
         while True:
             sub.recv()
             time.sleep(0.005)
-    sub = session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(1))  # never read
+    sub = session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(1))
+    sub.recv()  # one state: the server knows this subscriber (before any SIGSTOP); never read again
     print("ready", flush=True)
     if mode == "stuck_querier":
         import sys
