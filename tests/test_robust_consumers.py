@@ -135,9 +135,25 @@ def srv(module_server_process):
 
 @pytest.mark.parametrize("mode", ["slow", "stuck", "stopped", "stuck_querier"])
 def test_bad_consumer_does_not_slow_the_loop(srv, mode):
+    healthy = start_consumer(srv, "healthy")
+    try:
+        got = _measure(srv, mode, healthy)
+    finally:
+        if healthy.poll() is None:
+            stop_consumer(healthy)
+    attempts, log, m0, m1, status = got["attempts"], got["log"], got["m0"], got["m1"], got["status"]
+    seqs = [q for t, q in got["healthy"] if log.items[m0][0] <= t <= log.items[m1][0]]
+    span = seqs[-1] - seqs[0] + 1
+    print(f"a healthy subscriber beside it got {len(seqs)} of the {span} states published meanwhile")
+    base, with_it, _ = attempts[-1]
+    assert with_it >= 0.95 * base, attempts
+    assert status == P.STATUS_RUNNING
+    assert len(seqs) >= 0.98 * span  # the other consumers are not held back either
+
+
+def _measure(srv, mode: str, healthy: subprocess.Popen) -> dict:
     import json
 
-    healthy = start_consumer(srv, "healthy")
     with srv.client() as c:
         log = DiagLog(c)
         log.wait_count(2)
@@ -175,13 +191,7 @@ def test_bad_consumer_does_not_slow_the_loop(srv, mode):
         status = c.info()["status"]
     healthy.send_signal(signal.SIGTERM)
     got = json.loads(healthy.communicate(timeout=20)[0].strip().splitlines()[-1])
-    seqs = [q for t, q in got if log.items[m0][0] <= t <= log.items[m1][0]]
-    span = seqs[-1] - seqs[0] + 1
-    print(f"a healthy subscriber beside it got {len(seqs)} of the {span} states published meanwhile")
-    base, with_it, _ = attempts[-1]
-    assert with_it >= 0.95 * base, attempts
-    assert status == P.STATUS_RUNNING
-    assert len(seqs) >= 0.98 * span  # the other consumers are not held back either
+    return {"attempts": attempts, "log": log, "m0": m0, "m1": m1, "status": status, "healthy": got}
 
 
 def test_no_exception_escaped_in_the_server(srv):
