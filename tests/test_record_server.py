@@ -99,7 +99,15 @@ def test_lockstep_run_recorded_exactly(server_process, tmp_path):
         got = np.array([v_e[idx[t]] for t in common])
         want = np.array([get(by_t[t]) for t in common], float)
         np.testing.assert_array_equal(got, want, err_msg=entity)
-    assert len(rows) == len(data["modes/eta"][0])
+    # One row per published state.  A paused server republishes its last state
+    # once a second (a heartbeat for late joiners); when the machine is slow
+    # between two ctl/step calls, that repeats a time with identical values.
+    t_eta, v_eta = data["modes/eta"]
+    assert np.all(np.diff(t_eta) >= 0)
+    repeated = np.nonzero(np.diff(t_eta) == 0)[0]
+    for i in repeated:
+        np.testing.assert_array_equal(v_eta[i], v_eta[i + 1])
+    assert len(rows) == len(t_eta) - len(repeated)
 
 
 def test_sigint_and_sigterm_write_complete_files(server_process, tmp_path):
