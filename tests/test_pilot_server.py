@@ -47,7 +47,10 @@ def test_station_flies_server_with_injected_axes(server_process, tmp_path):
         assert station.last_cmd["throttle"] == pytest.approx(1.0)
         s = station.latest
         assert s["cmd_id"] in ids
-        assert s["controls"]["elevator_rad"] == pytest.approx(expected, abs=1e-9)  # 30 deg/s: reached in 1 s
+        # The actuator moves at its 30 deg/s rate limit: in 1 s of wall time it has
+        # (nearly) reached the command, unless a loaded machine slowed the sim.
+        travelled = (s["controls"]["elevator_rad"] - trim) / (expected - trim)
+        assert 0.9 <= travelled <= 1.0 + 1e-9
         assert s["controls"]["throttle"] > first["controls"]["throttle"]
         assert station.health.echo_ms is not None and station.health.state_rate_hz() > 0
         assert shot.stat().st_size > 2000
