@@ -137,6 +137,7 @@ STATE_ENVELOPE_FIELDS = (
     ("t", "s", "simulation time"),
     ("status", "", f"one of {', '.join(STATUSES)}"),
     ("cmd_id", "1", "id of the last applied command, or null"),
+    ("wall_time", "s", "server wall clock (Unix time) when the state was published"),
 )
 
 # Physics fields every state message carries (the snapshot may add more).
@@ -158,9 +159,10 @@ REQUIRED_STATE_FIELDS = (
 REQUIRED_SENSORS = ("q_cockpit_radps",)
 
 
-def state_message(seq: int, status: str, cmd_id: int | None, snapshot: dict[str, Any]) -> dict[str, Any]:
+def state_message(seq: int, status: str, cmd_id: int | None, wall_time_s: float,
+                  snapshot: dict[str, Any]) -> dict[str, Any]:
     """One `P/state` message: protocol envelope + the simulation snapshot (has `t`)."""
-    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id}
+    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id, "wall_time": wall_time_s}
     msg.update(snapshot)
     return msg
 

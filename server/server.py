@@ -392,7 +392,8 @@ class SimServer:
     def _publish_state(self) -> dict[str, Any] | None:
         """Publish the current state; never a NaN (a non-finite field diverges)."""
         self._since_publish = 0
-        msg = P.state_message(self.seq, self.status, self.cmd_id, self.sim.snapshot())
+        wall_time = time.time()  # lets a client tell what had been published by a given moment
+        msg = P.state_message(self.seq, self.status, self.cmd_id, wall_time, self.sim.snapshot())
         try:
             payload = P.encode_state(msg)
         except P.NonFiniteError as e:
@@ -402,7 +403,7 @@ class SimServer:
                 self._diverge(f"non-finite value in {e.path}", publish=False, variable=e.path)
             if self.last_state is None:
                 return None
-            msg = {**self.last_state, "seq": self.seq, "status": self.status}
+            msg = {**self.last_state, "seq": self.seq, "status": self.status, "wall_time": wall_time}
             payload = P.encode_state(msg)
         (self.state_pub_lockstep if self.paused else self.state_pub).put(payload)
         self.seq += 1

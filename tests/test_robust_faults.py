@@ -282,8 +282,10 @@ def test_divergence_from_the_vehicle_envelope_freezes_without_nan_anywhere(serve
     assert abs(frozen["alpha_rad"]) <= math.radians(3.0)  # the last good state, inside the envelope
     assert all_finite(frozen)
     assert len(heartbeats) >= 2
-    for h in heartbeats:  # frozen: the same state over and over
-        assert {k: v for k, v in h.items() if k != "seq"} == {k: v for k, v in frozen.items() if k != "seq"}
+    for h in heartbeats:  # frozen: the same state over and over (published anew: seq and wall_time advance)
+        assert h["wall_time"] >= frozen["wall_time"]
+        assert ({k: v for k, v in h.items() if k not in ("seq", "wall_time")}
+                == {k: v for k, v in frozen.items() if k not in ("seq", "wall_time")})
     assert info["status"] == P.STATUS_DIVERGED and all_finite(info)
     assert diag["status"] == P.STATUS_DIVERGED and all_finite(diag)
     assert restarted["status"] == P.STATUS_RUNNING and restarted["t"] == 0.0

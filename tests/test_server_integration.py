@@ -31,8 +31,8 @@ def all_finite(obj) -> bool:
 
 
 def without_seq(state: dict) -> dict:
-    """What must repeat exactly: all but the message counter and the command ids."""
-    return {k: v for k, v in state.items() if k not in ("seq", "cmd_id")}
+    """What must repeat exactly: all but the message counter, the command ids and the publication time."""
+    return {k: v for k, v in state.items() if k not in ("seq", "cmd_id", "wall_time")}
 
 
 @pytest.fixture(scope="module")
