@@ -76,10 +76,14 @@ def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 2
 PROBE_WORK_S = 1e-4  # the probe's work per tick: about the server loop's duty cycle at 1 kHz
 
 
-def stall_probe_child(period_s: float = 1e-3, threshold_s: float = 0.005, work_s: float = 0.0) -> None:
+def stall_probe_child(period_s: float = 1e-3, threshold_s: float = 0.005, work_s: float = 0.0,
+                      cpu: int | None = None) -> None:
     """A 1 kHz sleep loop (with work_s of busy work per tick) until SIGTERM; then prints,
     as JSON, every wake-up later than threshold_s as [time.monotonic(), lateness_s]
-    (CLOCK_MONOTONIC: comparable across processes)."""
+    (CLOCK_MONOTONIC: comparable across processes).  cpu: run on that CPU only
+    (this VM also stalls one virtual CPU at a time: a probe sees its own CPU's)."""
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     late: list[list[float]] = []
@@ -107,13 +111,14 @@ class StallProbe:
         probe.stalls(t0, t1, over_s=0.1)   # late wake-ups beyond 100 ms between monotonic t0 and t1
     """
 
-    def __init__(self, work_s: float = 0.0) -> None:
+    def __init__(self, work_s: float = 0.0, cpu: int | None = None) -> None:
         self.work_s = work_s
+        self.cpu = cpu
         self.late: list[tuple[float, float]] = []
         self._proc: subprocess.Popen | None = None
 
     def __enter__(self) -> "StallProbe":
-        code = f"from server.soak import stall_probe_child; stall_probe_child(work_s={self.work_s!r})"
+        code = f"from server.soak import stall_probe_child; stall_probe_child(work_s={self.work_s!r}, cpu={self.cpu!r})"
         self._proc = subprocess.Popen([sys.executable, "-c", code],
                                       cwd=SOURCE_ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                                       start_new_session=True)
