@@ -5,10 +5,14 @@ and writes them to an explicit `rr.RecordingStream` on the ``sim_time``
 timeline.  Scalars are buffered per entity and written column-wise with
 `send_columns`, so a 1 kHz stream costs a few calls per flush instead of one
 `log` per sample.  A flush happens when the buffer spans `flush_period_s` of
-sim time (at most 5 times per period of wall time, for fast-clock servers),
+sim time (at most once per period of wall time, for fast-clock servers),
 when `flush_period_s` of wall time has passed (see `poll`), or when the
 buffer is full: buffers are bounded, and a killed process loses at most one
-flush period of data (plus the flush in progress).
+flush period of data (plus the flush in progress, plus whatever time the
+platform kept the process off the CPU).
+
+With an `archive` stream the same rows also go, in big chunks, to a second
+recording (the file with a footer; see `StateLogger`).
 
 Entity layout (one entity per vector, SI units as published):
 
@@ -41,6 +45,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -143,26 +148,164 @@ class _Column:
         self.width = width
 
 
+_ELASTIC_RGBA = np.array([255, 140, 0, 255], dtype=np.uint8)
+
+
+class _SimTimes:
+    """sim_time values (s) as an index column of `send_columns` (rerun's `TimeColumnLike` protocol).
+
+    Built once per flush and shared by every entity whose rows are all kept:
+    converting the times is a good part of a `send_columns` call.  Rounded
+    to the nanosecond (rr.TimeColumn truncates: 0.003 s would be 2999999 ns).
+    """
+
+    __slots__ = ("_arr",)
+
+    def __init__(self, t_s: np.ndarray):
+        self._arr = pa.array(np.rint(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64), type=pa.duration("ns"))
+
+    def timeline_name(self) -> str:
+        return TIMELINE
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._arr
+
+
+class _ScalarsColumn:
+    """(rows, width) floats as the `Scalars:scalars` column of `send_columns` (descriptor + list<double> array).
+
+    What `rr.Scalars.columns(scalars=...)` produces, without its per-call
+    conversion machinery (a few times the cost of the send itself);
+    tests/test_record_log.py checks the two give the same column.
+    """
+
+    __slots__ = ("_arr",)
+    _DESCRIPTOR = rr.Scalars.descriptor_scalars()
+
+    def __init__(self, values: np.ndarray):
+        # A copy, always: pa.array wraps a float64 buffer without copying, the SDK encodes it later on its own
+        # threads, and the logger reuses its row buffers (a view would be overwritten before it is written).
+        values = np.array(values, dtype=np.float64, order="C", copy=True)
+        rows, width = values.shape
+        offsets = pa.array(np.arange(0, rows * width + 1, width, dtype=np.int32))
+        self._arr = pa.ListArray.from_arrays(offsets, pa.array(values.reshape(-1)))
+
+    def component_descriptor(self):
+        return self._DESCRIPTOR
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._arr
+
+
+class _ArrowColumn:
+    """A component column of `send_columns` built directly with pyarrow (rerun's `ComponentColumn` protocol)."""
+
+    __slots__ = ("_descriptor", "_arr")
+
+    def __init__(self, descriptor, arr: pa.Array):
+        self._descriptor, self._arr = descriptor, arr
+
+    def component_descriptor(self):
+        return self._descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._arr
+
+
+_POINT3 = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
+_STRIP = pa.list_(pa.field("item", _POINT3, nullable=False))
+_ELASTIC_RGBA_U32 = int.from_bytes(_ELASTIC_RGBA.tobytes(), "big")  # 0xRRGGBBAA, rerun's packed colour
+
+
+def _offsets(rows: int, per_row: int) -> pa.Array:
+    return pa.array(np.arange(0, rows * per_row + 1, per_row, dtype=np.int32))
+
+
+def _elastic_columns(segs: np.ndarray) -> list[_ArrowColumn]:
+    """(rows, lines, 2, 3) segments as `LineStrips3D` strips + colours, one batch of `lines` strips per row.
+
+    What `rr.LineStrips3D.columns(...).partition(...)` gives, ~50x faster (73 ms
+    for 2000 rows of 40 strips, which held off the write-ahead flushes);
+    tests/test_record_log.py checks the two give the same columns.
+    """
+    rows, lines = segs.shape[:2]
+    flat = np.array(segs, dtype=np.float32, order="C", copy=True).reshape(-1)  # owned: encoded later, elsewhere
+    points = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=_POINT3)
+    strips = pa.ListArray.from_arrays(_offsets(rows * lines, 2), points, type=_STRIP)
+    colors = pa.array(np.full(rows * lines, _ELASTIC_RGBA_U32, dtype=np.uint32))
+    return [_ArrowColumn(rr.LineStrips3D.descriptor_strips(), pa.ListArray.from_arrays(_offsets(rows, lines), strips)),
+            _ArrowColumn(rr.LineStrips3D.descriptor_colors(), pa.ListArray.from_arrays(_offsets(rows, lines), colors))]
+
+
+def _send(rec: rr.RecordingStream, entity: str, kind: str, times: _SimTimes, arrays: tuple) -> None:
+    """One `send_columns` of `kind` rows: the same call for the write-ahead and archive streams."""
+    if kind == "scalars":
+        cols = [_ScalarsColumn(arrays[0])]
+    elif kind == "pose":
+        cols = rr.Transform3D.columns(translation=arrays[0], quaternion=arrays[1])
+    elif kind == "elastic":
+        cols = _elastic_columns(arrays[0])
+    elif kind == "trail":
+        cols = rr.Points3D.columns(positions=arrays[0])
+    else:  # pragma: no cover - internal
+        raise ValueError(kind)
+    rec.send_columns(entity, indexes=[times], columns=cols)
+
+
+class _Pending:
+    """Rows written to the write-ahead stream and waiting to go to the archive as one big chunk."""
+
+    __slots__ = ("kind", "parts", "rows", "nbytes", "since")
+
+    def __init__(self, kind: str, since: float):
+        self.kind = kind
+        self.parts: list[tuple[np.ndarray, tuple]] = []
+        self.rows = 0
+        self.nbytes = 0
+        self.since = since
+
+
 class StateLogger:
-    """Buffers state dicts and writes them to `rec` on the sim_time timeline."""
+    """Buffers state dicts and writes them to `rec` on the sim_time timeline.
+
+    archive: an optional second recording stream (same recording id) that
+    gets the same rows in big chunks -- per entity, `archive_rows` rows,
+    `archive_bytes` bytes or `archive_period_s` of wall time, whichever comes
+    first, one entity per flush -- so a sink with a footer there
+    keeps only a little metadata per chunk while `rec` (the write-ahead file,
+    no footer) gets small chunks every flush.  Only the bar chart and text
+    rows go through `rec.log` (the SDK's batcher): give the archive a batcher
+    tick of ~2 s, no more -- rows pending in the 0.41 batcher cost kilobytes
+    each (a bar chart row ~65 kB).  (Explicit flushes are avoided: even a
+    "non-blocking" `flush(timeout_sec=0)` took up to 60 ms on a loaded machine.)
+    """
 
     def __init__(self, rec: rr.RecordingStream, *, outline: Outline | None = None,
-                 exaggeration: float = 20.0, flush_period_s: float = 0.05, capacity: int = 2048,
+                 exaggeration: float = 20.0, flush_period_s: float = 0.025, capacity: int = 2048,
                  pose_rate_hz: float = 50.0, bar_rate_hz: float = 10.0, trail_rate_hz: float = 10.0,
-                 flush_timeout_s: float = 1.0, clock=time.monotonic):
+                 flush_timeout_s: float = 1.0, clock=time.monotonic,
+                 archive: rr.RecordingStream | None = None, archive_period_s: float = 30.0,
+                 archive_rows: int = 8192, archive_bytes: int = 4 << 20, archive_entities_per_flush: int = 1):
         self.rec = rec
+        self.archive = archive
+        self._recs = (rec,) if archive is None else (rec, archive)
         self.outline = outline
         self.exaggeration = float(exaggeration)
         self.flush_period_s = float(flush_period_s)
-        # Faster-than-real-time streams: no more than ~5 flushes per period of wall time (chunk overhead).
-        self.min_flush_interval_s = self.flush_period_s / 5
+        # Faster-than-real-time streams: at most one flush per period of wall time (chunk overhead), full buffers aside.
+        self.min_flush_interval_s = self.flush_period_s
         self.capacity = int(capacity)
-        self.flush_timeout_s = flush_timeout_s  # 0: do not wait for the sink (viewer-only streams)
+        self.flush_timeout_s = flush_timeout_s  # the wait for the sinks at close (flushes never wait)
+        self.archive_period_s = float(archive_period_s)
+        self.archive_rows = int(archive_rows)
+        self.archive_bytes = int(archive_bytes)
+        self.archive_entities_per_flush = int(archive_entities_per_flush)
         self._clock = clock
         self._decimate = {"pose": 1.0 / pose_rate_hz, "bar": 1.0 / bar_rate_hz, "trail": 1.0 / trail_rate_hz}
         self._next_t = {k: -math.inf for k in self._decimate}
         self._t = np.empty(capacity)
         self._cols: dict[str, _Column] = {}
+        self._pending: dict[str, _Pending] = {}
         self._rows = 0
         self._n_modes: int | None = None
         self._last_flush_wall = clock()
@@ -180,35 +323,59 @@ class StateLogger:
         self.flushes = 0
         self.flush_s_total = 0.0
         self.flush_s_max = 0.0
+        self.archive_chunks = 0
+        self.archive_s_max = 0.0
         self._static_done = False
+
+    def _log(self, entity: str, archetype, static: bool = False) -> None:
+        """rec.log to every stream (the archetype is converted once)."""
+        for rec in self._recs:
+            rec.log(entity, archetype, static=static)
+
+    def _set_time(self, t: float) -> None:
+        for rec in self._recs:
+            rec.set_time(TIMELINE, duration=t)
 
     # ---- static part -------------------------------------------------
 
     def log_static(self, info: dict | None = None) -> None:
         """Series names, the outline and the coordinate system; call once before data."""
-        rec = self.rec
         for entity, _, names in _VECTORS:
-            rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+            self._log(entity, rr.SeriesLines(names=list(names)), static=True)
         for entity, _, names in _ARRAYS:
-            rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+            self._log(entity, rr.SeriesLines(names=list(names)), static=True)
         for entity, name in _NAMED_SERIES:  # names only: static colours here blanked the bar chart (viewer 0.41)
-            rec.log(entity, rr.SeriesLines(names=[name]), static=True)
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)  # NED: z down
-        rec.log("world/trajectory", rr.Points3D.from_fields(radii=rr.Radius.ui_points(2.5), colors=[80, 170, 255]),
-                static=True)
+            self._log(entity, rr.SeriesLines(names=[name]), static=True)
+        self._log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)  # NED: z down
+        self._log("world/trajectory", rr.Points3D.from_fields(radii=rr.Radius.ui_points(2.5), colors=[80, 170, 255]),
+                  static=True)
         if self.outline is not None:
-            rec.log("world/airplane/outline",
-                    rr.LineStrips3D(self.outline.segments(self.outline.points_m[None]), colors=[120, 120, 120],
-                                    radii=rr.Radius.ui_points(1.0)), static=True)
+            self._log("world/airplane/outline",
+                      rr.LineStrips3D(self.outline.segments(self.outline.points_m[None]), colors=[120, 120, 120],
+                                      radii=rr.Radius.ui_points(1.0)), static=True)
         if info:
             text = "\n".join(f"{k}: {v}" for k, v in info.items() if k not in ("geometry",))
-            rec.log("vehicle/info", rr.TextDocument(text), static=True)
+            self._log("vehicle/info", rr.TextDocument(text), static=True)
         self._static_done = True
+        self._warm_up()
+
+    @staticmethod
+    def _warm_up() -> None:
+        """Build (not send) one of everything a flush sends: the first bar chart alone imported ~100 ms of
+        conversion code, during which a just-started recorder wrote nothing."""
+        one = np.zeros((1, 3))
+        _SimTimes(np.zeros(1))
+        _ScalarsColumn(one)
+        rr.Transform3D.columns(translation=one, quaternion=np.array([[0.0, 0.0, 0.0, 1.0]]))
+        rr.Points3D.columns(positions=one)
+        _elastic_columns(np.zeros((1, 1, 2, 3)))
+        rr.BarChart(np.zeros(2), abscissa=np.arange(1.0, 3.0))
+        rr.TextLog("warm-up", level="INFO")
 
     def _log_mode_names(self, n: int) -> None:
         self._mode_numbers = np.arange(1, n + 1, dtype=float)
-        self.rec.log("modes/eta", rr.SeriesLines(names=[f"η{i + 1}" for i in range(n)]), static=True)
-        self.rec.log("modes/eta_dot", rr.SeriesLines(names=[f"η̇{i + 1} [1/s]" for i in range(n)]), static=True)
+        self._log("modes/eta", rr.SeriesLines(names=[f"η{i + 1}" for i in range(n)]), static=True)
+        self._log("modes/eta_dot", rr.SeriesLines(names=[f"η̇{i + 1} [1/s]" for i in range(n)]), static=True)
 
     # ---- feeding -----------------------------------------------------
 
@@ -221,7 +388,11 @@ class StateLogger:
                 self.seq_gaps += 1
                 self.missing_seq += seq - self._last_seq - 1
             self._last_seq = seq
-        t = float(state["t"])
+        try:
+            t = float(state["t"])
+        except (KeyError, TypeError, ValueError) as e:
+            self._malformed(seq, e)
+            return
         status = state.get("status")
         if status != self._last_status:
             self.event(f"status: {status}", "WARN" if status in ("diverged", "fallback") else "INFO", t=t)
@@ -252,14 +423,17 @@ class StateLogger:
         except (KeyError, TypeError, ValueError) as e:  # malformed message: drop the row, say so once
             for col in self._cols.values():
                 col.present[i] = False
-            if self.rejected_malformed == 0:
-                self.event(f"recorder: malformed state seq={seq} ({type(e).__name__}: {e}); such states are skipped",
-                           "WARN")
-            self.rejected_malformed += 1
+            self._malformed(seq, e)
             return
         self._rows += 1
         if math.isfinite(t):
             self.last_t = t
+
+    def _malformed(self, seq, e: Exception) -> None:
+        if self.rejected_malformed == 0:
+            self.event(f"recorder: malformed state seq={seq} ({type(e).__name__}: {e}); such states are skipped",
+                       "WARN")
+        self.rejected_malformed += 1
 
     def _put(self, entity: str, i: int, values) -> None:
         col = self._cols.get(entity)
@@ -274,15 +448,15 @@ class StateLogger:
         """Numeric fields of a diag message as scalars at the latest sim time (or its own 't')."""
         t = d.get("t", self.last_t)
         t = float(t) if isinstance(t, (int, float)) and math.isfinite(t) else self.last_t
-        self.rec.set_time(TIMELINE, duration=t)
-        for key, v in _numeric_items(d):
+        tt = np.array([t])
+        for key, v in _numeric_items(d):  # columns, like the state scalars: big chunks in the archive
             if key in ("t", "v"):
                 continue
-            self.rec.log(f"diag/{key.replace('.', '/')}", rr.Scalars(v))
+            self._emit(f"diag/{key.replace('.', '/')}", "scalars", tt, (np.array([[v]]),))
 
     def event(self, message: str, level: str = "INFO", t: float | None = None) -> None:
-        self.rec.set_time(TIMELINE, duration=self.last_t if t is None else t)
-        self.rec.log("events", rr.TextLog(message, level=level))
+        self._set_time(self.last_t if t is None else t)
+        self._log("events", rr.TextLog(message, level=level))
 
     def event_dict(self, d: dict) -> None:
         msg = d.get("message") or str(d)
@@ -292,6 +466,10 @@ class StateLogger:
 
     # ---- writing -----------------------------------------------------
 
+    def due_in(self) -> float:
+        """Wall seconds until `poll` will flush."""
+        return self._last_flush_wall + self.flush_period_s - self._clock()
+
     def poll(self) -> bool:
         """Flush when `flush_period_s` of wall time has passed since the last flush; True if flushed."""
         if self._clock() - self._last_flush_wall >= self.flush_period_s:
@@ -300,7 +478,16 @@ class StateLogger:
         return False
 
     def flush(self) -> None:
-        """Write the buffered rows as columns and wait (up to flush_timeout_s) for the sink."""
+        """Write the buffered rows as columns; never waits for the sinks (their threads write the bytes).
+
+        Columns bypass the SDK's batcher; the few `log` rows (bar chart, text)
+        leave it on its tick: give `rec` a batcher tick of about one flush
+        period.  (A "non-blocking" `rec.flush(timeout_sec=0)` here took up
+        to 60 ms on a loaded machine.)
+
+        The write-ahead stream gets one small chunk per entity; rows due for
+        the archive are handed over a couple of entities per flush.
+        """
         start = time.perf_counter()
         n = self._rows
         if n:
@@ -314,35 +501,64 @@ class StateLogger:
                     self.event("recorder: states with NaN/Inf values arrived; such states are not recorded", "WARN")
                 self.rejected_nonfinite += bad
             self._log_decimated(t, keep)
+            times = _SimTimes(t)  # shared by every entity with all rows kept (the usual case)
             for entity, col in self._cols.items():
                 rows = keep & col.present[:n]
                 if rows.all():
-                    self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
-                                          columns=rr.Scalars.columns(scalars=col.data[:n]))
+                    self._emit(entity, "scalars", t, (col.data[:n],), times)
                 elif rows.any():
-                    self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
-                                          columns=rr.Scalars.columns(scalars=col.data[:n][rows]))
+                    self._emit(entity, "scalars", t[rows], (col.data[:n][rows],))
                 col.present[:n] = False
             self.written += n - bad
             self._rows = 0
-        try:
-            self.rec.flush(timeout_sec=max(self.flush_timeout_s, 0.0))
-        except RuntimeError:  # a slow or absent viewer: count it, never stop recording for it
-            self.sink_timeouts += 1
+        if self.archive is not None:
+            self._archive_step()
         dt = time.perf_counter() - start
         self.flushes += 1
         self.flush_s_total += dt
         self.flush_s_max = max(self.flush_s_max, dt)
         self._last_flush_wall = self._clock()
 
+    def _emit(self, entity: str, kind: str, t: np.ndarray, arrays: tuple, times: _SimTimes | None = None) -> None:
+        """To the write-ahead stream now; to the archive's pending rows (copied: our buffers are reused)."""
+        _send(self.rec, entity, kind, _SimTimes(t) if times is None else times, arrays)
+        if self.archive is not None:
+            p = self._pending.get(entity)
+            if p is None:
+                p = self._pending[entity] = _Pending(kind, self._clock())
+            part = (np.array(t), tuple(np.array(a) for a in arrays))
+            p.parts.append(part)
+            p.rows += len(t)
+            p.nbytes += part[0].nbytes + sum(a.nbytes for a in part[1])
+
+    def _archive_step(self, force: bool = False) -> None:
+        """Send due pending rows to the archive as one chunk per entity (all of them if `force`)."""
+        start = time.perf_counter()
+        now = self._clock()
+        sent = 0
+        for entity in list(self._pending):
+            p = self._pending[entity]
+            if not force and (p.rows < self.archive_rows and p.nbytes < self.archive_bytes
+                              and now - p.since < self.archive_period_s):
+                continue
+            del self._pending[entity]
+            t = np.concatenate([part[0] for part in p.parts])
+            arrays = tuple(np.concatenate([part[1][k] for part in p.parts]) for k in range(len(p.parts[0][1])))
+            _send(self.archive, entity, p.kind, _SimTimes(t), arrays)
+            self.archive_chunks += 1
+            sent += 1
+            if not force and sent >= self.archive_entities_per_flush:
+                break
+        if sent:
+            self.archive_s_max = max(self.archive_s_max, time.perf_counter() - start)
+
     def _pick(self, kind: str, t: np.ndarray, keep: np.ndarray) -> np.ndarray:
         """Row indices at most one per decimation period of `kind` (sim time)."""
         period = self._decimate[kind]
         rows = []
         nxt = self._next_t[kind]
-        for i, ti in enumerate(t):
-            if not keep[i]:
-                continue
+        for i in np.flatnonzero(keep):
+            ti = t[i]
             if ti >= nxt or ti < nxt - 2 * period:  # also restart after time jumps back (reset)
                 rows.append(i)
                 nxt = ti + period
@@ -354,33 +570,32 @@ class StateLogger:
         euler = self._cols["attitude/euler"].data
         rows = self._pick("pose", t, keep)
         if rows.size:
-            idx = [rr.TimeColumn(TIMELINE, duration=t[rows])]
-            self.rec.send_columns("world/airplane", indexes=idx, columns=rr.Transform3D.columns(
-                translation=pos[rows], quaternion=euler_to_quat_xyzw(euler[rows])))
+            self._emit("world/airplane", "pose", t[rows], (pos[rows], euler_to_quat_xyzw(euler[rows])))
             eta_col = self._cols.get("modes/eta")
             o = self.outline
             if o is not None and o.mode_shapes_m is not None and eta_col is not None and eta_col.present[rows].all():
                 pts = o.deformed(eta_col.data[rows], self.exaggeration)
-                self.rec.send_columns("world/airplane/elastic", indexes=idx, columns=rr.LineStrips3D.columns(
-                    strips=o.segments(pts), colors=np.tile([255, 140, 0, 255], (rows.size * len(o.lines), 1))
-                ).partition([len(o.lines)] * rows.size))
+                self._emit("world/airplane/elastic", "elastic", t[rows],
+                           (o.segments(pts).reshape(rows.size, len(o.lines), 2, 3),))
         rows = self._pick("trail", t, keep)
         if rows.size:
-            self.rec.send_columns("world/trajectory", indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
-                                  columns=rr.Points3D.columns(positions=pos[rows]))
+            self._emit("world/trajectory", "trail", t[rows], (pos[rows],))
         eta_col = self._cols.get("modes/eta")
         if eta_col is not None:
             for i in self._pick("bar", t, keep & eta_col.present[:len(t)]):  # one 1-D tensor per log call
-                self.rec.set_time(TIMELINE, duration=float(t[i]))
-                self.rec.log("modes/deflection", rr.BarChart(eta_col.data[i].copy(), abscissa=self._mode_numbers))
+                self._set_time(float(t[i]))
+                self._log("modes/deflection", rr.BarChart(eta_col.data[i].copy(), abscissa=self._mode_numbers))
 
     def close(self) -> None:
-        """Flush what is buffered and wait for the sink (the footer is written on disconnect)."""
+        """Flush what is buffered, hand every pending row to the archive, and wait for the sinks."""
         self.flush()
-        try:
-            self.rec.flush(timeout_sec=max(self.flush_timeout_s, 5.0))
-        except RuntimeError:
-            self.sink_timeouts += 1
+        if self.archive is not None:
+            self._archive_step(force=True)
+        for rec in self._recs:
+            try:
+                rec.flush(timeout_sec=max(self.flush_timeout_s, 5.0))
+            except RuntimeError:  # a slow or absent viewer: counted, never fatal
+                self.sink_timeouts += 1
 
     def figures(self) -> dict:
         return {
@@ -388,6 +603,7 @@ class StateLogger:
             "rejected_malformed": self.rejected_malformed, "sink_timeouts": self.sink_timeouts,
             "seq_gaps": self.seq_gaps, "missing_seq": self.missing_seq, "flushes": self.flushes,
             "flush_ms_mean": 1e3 * self.flush_s_total / max(self.flushes, 1), "flush_ms_max": 1e3 * self.flush_s_max,
+            "archive_chunks": self.archive_chunks, "archive_ms_max": 1e3 * self.archive_s_max,
         }
 
 

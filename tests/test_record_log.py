@@ -48,6 +48,17 @@ def outline_with_shapes() -> Outline:
     return Outline(np.asarray(g.points_m), np.asarray(g.lines), shapes)
 
 
+def paced_clock(dt: float = 1e-3):
+    """A wall clock that advances dt per call: the logger cuts chunks as for a real-time stream."""
+    now = [0.0]
+
+    def tick():
+        now[0] += dt
+        return now[0]
+
+    return tick
+
+
 def record(path, states, **kw) -> StateLogger:
     rec = rr.RecordingStream("flexflight-test", recording_id=f"test-{os.getpid()}-{time.monotonic_ns()}")
     rec.set_sinks(rr.FileSink(str(path)), default_blueprint=rerun_log.blueprint(N_MODES, 20.0, True))
@@ -161,13 +172,15 @@ KILL_SCRIPT = textwrap.dedent("""
     rec.set_sinks(rr.FileSink(sys.argv[1]))
     logger = StateLogger(rec, flush_period_s=0.05)
     k = 0
+    said = False
     t0 = time.monotonic()
     while True:  # real-time 1 kHz feed until killed
         while k < (time.monotonic() - t0) * 1000:
             logger.add(make_state(k)); k += 1
         logger.poll()
-        if k == 500:
+        if k >= 500 and not said:
             print("running", flush=True)
+            said = True
         time.sleep(0.0005)
 """)
 
@@ -224,7 +237,7 @@ def test_benchmark_logger_throughput(tmp_path, paced):
 def test_torn_last_frame_is_dropped_and_repaired(tmp_path):
     """SIGKILL can land inside a write: the reader and --repair keep every whole frame."""
     path = tmp_path / "run.rrd"
-    record(path, [make_state(k) for k in range(1000)])
+    record(path, [make_state(k) for k in range(1000)], clock=paced_clock())  # chunks as for a 1 kHz stream
     full = read_scalars(path)["flight/airspeed"][0]
     data = path.read_bytes()
     end, size = rerun_log.complete_length(path)
@@ -248,3 +261,82 @@ def test_torn_last_frame_is_dropped_and_repaired(tmp_path):
         reader = rr.chunk.RrdReader(str(fixed))
         assert reader.store() is not None and reader.blueprints()  # footer written, blueprint kept
     np.testing.assert_array_equal(read_scalars(fixed)["flight/airspeed"][0], t)
+
+
+def test_fast_scalar_columns_match_the_sdk_path(tmp_path):
+    """The logger's own Scalars column / sim_time index give the chunks `rr.Scalars.columns` + `rr.TimeColumn` give."""
+    path = tmp_path / "cols.rrd"
+    rec = rr.RecordingStream("flexflight-test", recording_id="cols")
+    rec.set_sinks(rr.FileSink(str(path)))
+    t = np.arange(40) * 1e-3  # 0.003 s etc.: rr.TimeColumn truncates those to ...999 ns, ours round
+    values = np.random.default_rng(1).normal(size=(40, 3))
+    rec.send_columns("sdk", indexes=[rr.TimeColumn(rerun_log.TIMELINE, duration=np.rint(t * 1e9).astype("timedelta64[ns]"))],
+                     columns=rr.Scalars.columns(scalars=values))
+    rec.send_columns("ours", indexes=[rerun_log._SimTimes(t)], columns=[rerun_log._ScalarsColumn(values)])
+    rec.disconnect()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        batches = {c.entity_path: c.to_record_batch() for c in rr.chunk.RrdReader(str(path)).stream()
+                   if c.entity_path in ("/sdk", "/ours")}
+    sdk, ours = batches["/sdk"], batches["/ours"]
+    for name in (rerun_log.TIMELINE, "Scalars:scalars"):
+        assert sdk.schema.field(name).type == ours.schema.field(name).type, name
+        assert sdk.schema.field(name).metadata == ours.schema.field(name).metadata, name
+        assert sdk.column(name).equals(ours.column(name)), name
+    np.testing.assert_array_equal(ours.column(rerun_log.TIMELINE).cast("int64").to_numpy(), np.arange(40) * 1_000_000)
+
+
+def test_fast_elastic_columns_match_the_sdk_path():
+    """The logger's own LineStrips3D columns are exactly what `rr.LineStrips3D.columns(...).partition(...)` gives."""
+    rows, lines = 7, 5
+    segs = np.random.default_rng(2).normal(size=(rows, lines, 2, 3))
+    sdk = list(rr.LineStrips3D.columns(strips=segs.reshape(-1, 2, 3),
+                                       colors=np.broadcast_to(rerun_log._ELASTIC_RGBA, (rows * lines, 4))
+                                       ).partition([lines] * rows))
+    ours = rerun_log._elastic_columns(segs)
+    assert len(ours) == len(sdk) == 2
+    for a, b in zip(ours, sdk):
+        assert a.component_descriptor() == b.component_descriptor()
+        assert a.as_arrow_array().type == b.as_arrow_array().type
+        assert a.as_arrow_array().equals(b.as_arrow_array())
+    np.testing.assert_array_equal(  # and the points are the segments, row by row
+        np.asarray(ours[0].as_arrow_array()[3][2].as_py()), segs[3, 2].astype(np.float32))
+
+
+def test_archive_gets_the_same_rows_in_big_chunks(tmp_path):
+    """With an archive stream: the same scalars (NaN states dropped there too), a footer, ~100x fewer chunks."""
+    wal, arch = tmp_path / "wal.rrd", tmp_path / "archive.rrd"
+    bp = rerun_log.blueprint(N_MODES, 20.0, True)
+    rec = rr.RecordingStream("flexflight-test", recording_id="arch")
+    rec.set_sinks(rr.FileSink(str(wal), write_footer=False), default_blueprint=bp)
+    archive = rr.RecordingStream("flexflight-test", recording_id="arch")
+    archive.set_sinks(rr.FileSink(str(arch)), default_blueprint=bp)
+    logger = StateLogger(rec, outline=outline_with_shapes(), clock=paced_clock(), archive=archive, archive_period_s=2.0)
+    logger.log_static({"vehicle": "test"})
+    states = [make_state(k) for k in range(12000)]  # 12 s at 1 kHz: 1.5 archive rounds by rows, 6 by time
+    states[777]["eta"][1] = float("nan")
+    for k, s in enumerate(states):
+        logger.add(s)
+        if k % 1000 == 0:
+            logger.diag({"v": 1, "t": s["t"], "achieved_rate_hz": 1000.0})
+    logger.event("hello")
+    logger.close()
+    archive.disconnect()
+    rec.disconnect()
+    assert logger.rejected_nonfinite == 1
+    a, w = read_scalars(arch), read_scalars(wal)
+    assert set(a) == set(w)
+    for entity in w:
+        np.testing.assert_array_equal(a[entity][0], w[entity][0], err_msg=entity)
+        np.testing.assert_array_equal(a[entity][1], w[entity][1], err_msg=entity)
+    assert len(a["flight/airspeed"][0]) == 11999
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = rr.chunk.RrdReader(str(arch))
+        assert reader.store() is not None and reader.blueprints()  # footer, blueprint
+        n_arch = sum(1 for c in reader.stream() if not c.is_static)
+        n_wal = sum(1 for c in rr.chunk.RrdReader(str(wal)).stream() if not c.is_static)
+    assert entity_paths(arch) == entity_paths(wal)
+    print(f"\nchunks: write-ahead {n_wal}, archive {n_arch}; archive chunks sent {logger.archive_chunks}, "
+          f"slowest archive step {logger.figures()['archive_ms_max']:.1f} ms")
+    assert n_arch * 20 < n_wal
