@@ -1,8 +1,9 @@
-"""`flexflight record` against a real server process: lockstep run, signals, kill, no server."""
+"""`flexflight record` against a real server process: lockstep run, signals, no server (kills: test_record_kill)."""
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -121,35 +122,13 @@ def test_sigint_and_sigterm_write_complete_files(server_process, tmp_path):
         assert rec.returncode == 0, text
         assert f"stopped ({sig.name})" in text, text
         assert has_footer(out), sig.name
+        assert "complete (archive with footer)" in text, text
         t, _ = read_scalars(out)["flight/airspeed"]
-        assert len(t) > 500, text
+        written = int(re.search(r"stopped \(\w+\): (\d+) states", text).group(1))
+        assert len(t) == written > 500, text  # the archive that replaced the write-ahead file has every row
+        assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []  # no stray archive
         verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(out)], capture_output=True, text=True)
         assert verify.returncode == 0, verify.stdout + verify.stderr
-
-
-def test_sigkill_loses_at_most_the_last_flush(server_process, tmp_path):
-    """Benchmark-style figure plus the bound the robustness issue asks for (100 ms)."""
-    srv = server_process(name="reckill")
-    lags = []
-    with srv.client() as c:
-        states = c.subscribe_state()
-        for i in range(3):
-            out = tmp_path / f"killed{i}.rrd"
-            rec = start_recorder(srv, out)
-            time.sleep(1.0 + 0.13 * i)
-            t_kill = states.latest["t"]
-            os.killpg(rec.pid, signal.SIGKILL)
-            rec.wait(10)
-            t, v = read_scalars(out)["flight/airspeed"]
-            assert len(t) > 300 and np.isfinite(v).all()
-            lags.append(t_kill - t[-1])
-            fixed = tmp_path / f"fixed{i}.rrd"
-            rep = subprocess.run([sys.executable, "-m", "server.cli", "record", "--repair", str(out), "--out", str(fixed)],
-                                 cwd=REPO, capture_output=True, text=True, timeout=60)
-            assert rep.returncode == 0, rep.stdout + rep.stderr
-            assert has_footer(fixed)
-    print(f"\nSIGKILL: data lost before the kill = {', '.join(f'{1e3 * x:.0f} ms' for x in lags)}")
-    assert max(lags) <= 0.25  # flush period 50 ms (issue bound 100 ms); slack for a loaded 2-core machine
 
 
 def test_no_server_clear_message(tmp_path):
