@@ -141,6 +141,40 @@ class StallProbe:
         return [d for t, d in self.late if t0 <= t + d and t <= t1 and d > over_s]
 
 
+class StallProbes:
+    """One StallProbe pinned to each CPU this process may use (the VM stalls one CPU at a time too).
+
+        with StallProbes() as probes:
+            ...
+        probes.stalls(t0, t1, over_s=0.02)   # late wake-ups on any CPU
+        probes.stalled_s(t0, t1)             # stall time in [t0, t1] on the worse CPU
+    """
+
+    def __init__(self, work_s: float = 0.0) -> None:
+        self.probes = [StallProbe(work_s, cpu=cpu) for cpu in sorted(os.sched_getaffinity(0))]
+
+    def __enter__(self) -> "StallProbes":
+        for i, probe in enumerate(self.probes):
+            try:
+                probe.__enter__()
+            except BaseException:
+                for started in self.probes[:i]:
+                    started.__exit__(None, None, None)
+                raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for probe in self.probes:
+            probe.__exit__(*exc)
+
+    def stalls(self, t0: float, t1: float, over_s: float = 0.1) -> list[float]:
+        return sorted(d for probe in self.probes for d in probe.stalls(t0, t1, over_s))
+
+    def stalled_s(self, t0: float, t1: float) -> float:
+        """The larger per-CPU sum of late wake-ups (beyond the probe's 5 ms threshold) overlapping [t0, t1]."""
+        return max(sum(d for t, d in probe.late if t0 <= t + d and t <= t1) for probe in self.probes)
+
+
 class DiagLog:
     """Every diag message of a server with its arrival time (time.monotonic)."""
 

@@ -22,7 +22,6 @@ import subprocess
 import sys
 import time
 import warnings
-from contextlib import ExitStack
 
 import numpy as np
 import pytest
@@ -30,7 +29,7 @@ import rerun as rr
 
 from clients import rerun_log
 from clients.rerun_log import read_scalars
-from server.soak import StallProbe
+from server.soak import StallProbes
 from tests.conftest import REPO
 from tests.test_record_server import has_footer, start_recorder
 
@@ -51,11 +50,6 @@ def last_whole_state_t(path) -> tuple[float, int, float]:
         t, v = data[entity]
         assert np.isfinite(v).all(), entity
     return min(data[e][0][-1] for e in SCALARS), len(data["flight/airspeed"][0]), data["flight/airspeed"][0][0]
-
-
-def stalled_s(probes: list[StallProbe], t0: float, t1: float) -> float:
-    """Platform stall time in monotonic [t0, t1]: the larger per-CPU sum of the probes' late wake-ups."""
-    return max(sum(d for t, d in p.late if t0 <= t + d and t <= t1) for p in probes)
 
 
 class PublishedClock:
@@ -80,10 +74,6 @@ class PublishedClock:
             time.sleep(0.01)
         return max(t for w, t in list(self.samples) if w <= wall)
 
-    def age_of_first_missing(self, wall: float, t_last: float) -> float:
-        """How long before `wall` the server published the first state after sim time `t_last` (0 if none)."""
-        return max([wall - w for w, t in list(self.samples) if t > t_last and w <= wall], default=0.0)
-
 
 def test_twenty_random_sigkills_lose_at_most_100ms(server_process, tmp_path):
     seed = int(os.environ.get("FF_KILL_SEED", time.time_ns() % 100000))
@@ -93,11 +83,7 @@ def test_twenty_random_sigkills_lose_at_most_100ms(server_process, tmp_path):
     kills = []  # (monotonic time of the kill, sim time lost)
     torn, rows, where = 0, [], []
     t_start = time.monotonic()
-    probes = [StallProbe(cpu=cpu) for cpu in sorted(os.sched_getaffinity(0))]
-    with ExitStack() as stack:
-        for probe in probes:
-            stack.enter_context(probe)
-        c = stack.enter_context(srv.client())
+    with StallProbes() as probes, srv.client() as c:
         c.subscribe_state(callback=published.on_state)
         c.subscribe_state().wait_latest(10)
         for i in range(N_KILLS):
@@ -126,7 +112,7 @@ def test_twenty_random_sigkills_lose_at_most_100ms(server_process, tmp_path):
                     assert rr.chunk.RrdReader(whole).recordings()
             assert not [p.name for p in tmp_path.iterdir() if p.name.endswith(".part")]  # no stray archive files
     raw = np.array([loss for _, loss in kills]) * 1e3
-    stall = np.array([stalled_s(probes, k - loss - 0.05, k) for k, loss in kills]) * 1e3
+    stall = np.array([probes.stalled_s(k - loss - 0.05, k) for k, loss in kills]) * 1e3
     adjusted = np.maximum(raw - stall, 0.0)
     worst = int(np.argmax(adjusted))
     print(f"\n{N_KILLS} SIGKILLs in {time.monotonic() - t_start:.0f} s (seed {seed}), sim time lost before the kill: "

@@ -22,7 +22,7 @@ import pytest
 
 from clients.client import ControlError
 from server import protocol as P
-from server.soak import StallProbe
+from server.soak import StallProbes
 from tests.conftest import REPO, free_port
 
 pytestmark = pytest.mark.timeout(180)
@@ -107,7 +107,7 @@ def fly_then_lose_pilot(srv, sig: int, *pilot_args: str) -> dict:
             assert c.info()["pilots"] == [f"pilot-{signal.Signals(sig).name.lower()}"]
             time.sleep(0.3)
             events.drain()
-            with StallProbe() as probe:
+            with StallProbes() as probe:  # one per CPU
                 t_signal, t_signal_m = time.time(), time.monotonic()
                 os.kill(pilot.pid, sig)
                 ev = events.wait_for(lambda e: e["kind"] == P.EVENT_FALLBACK, timeout_s=15.0)
