@@ -76,7 +76,8 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     info = client.info()
     dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
     states = client.subscribe_state()
-    was_running = states.wait_latest(client.timeout_s)["status"] == "running"
+    # Stepping counts as running: a server in fallback (lost pilot, --cmd-timeout) steps too, and is resumed after.
+    was_running = states.wait_latest(client.timeout_s)["status"] in ("running", "fallback")
     if clock == "lockstep":
         client.pause()
     start_state = client.reset()["state"] if reset else states.wait_latest(client.timeout_s)

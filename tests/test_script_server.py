@@ -58,6 +58,21 @@ def test_lockstep_doublet(server_process, tmp_path):
         assert s["controls"]["elevator_rad"] == pytest.approx(trim, abs=1e-9)
 
 
+def test_lockstep_script_resumes_a_server_it_found_in_fallback(server_process, tmp_path):
+    """A fallback server steps: the script leaves it stepping again, not paused."""
+    srv = server_process("--cmd-timeout", "0.2", name="scriptfb")
+    with srv.client() as c:
+        states = c.subscribe_state()
+        states.wait_for(lambda s: s["status"] == "fallback", timeout_s=10.0)
+    proc = run_script(srv, DOUBLET, tmp_path / "doublet")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    with srv.client() as c:  # stepping again (back in fallback once its timeout passes without commands)
+        states = c.subscribe_state()
+        first = states.get(5.0)
+        later = states.wait_for(lambda s: s["t"] > first["t"] + 0.1, timeout_s=5.0)
+        assert later["status"] in ("running", "fallback"), later["status"]
+
+
 def test_realtime_maneuver(server_process, tmp_path):
     srv = server_process(name="scriptrt")
     f = tmp_path / "rt.yaml"
