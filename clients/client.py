@@ -135,11 +135,13 @@ class Client:
         name: str | None = None,
         zenoh_config: str | None = None,
         timeout_s: float = DEFAULT_TIMEOUT_S,
+        lease_ms: int | None = None,
     ):
         self.connect = list(connect) if connect else None
         self.timeout_s = timeout_s
         self.prefix = P.check_key_chunks(prefix, "prefix")
-        self.session = self._open(client_config(connect=self.connect, config_file=zenoh_config), timeout_s)
+        self.session = self._open(client_config(connect=self.connect, config_file=zenoh_config, lease_ms=lease_ms),
+                                  timeout_s)
         self._streams: list[Stream] = []
         self._id_lock = threading.Lock()
         self._last_id = 0

@@ -30,7 +30,8 @@ def client_from_args(args: argparse.Namespace, wait: bool = True):
     from clients.client import Client
 
     client = Client(
-        connect=args.connect, prefix=args.prefix, name=args.name, zenoh_config=args.zenoh_config, timeout_s=args.timeout
+        connect=args.connect, prefix=args.prefix, name=args.name, zenoh_config=args.zenoh_config, timeout_s=args.timeout,
+        lease_ms=getattr(args, "lease_ms", None),  # the pilot's: how soon a hung station is noticed
     )
     if wait:
         try:

@@ -51,6 +51,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     s = parser.add_argument_group("station")
     s.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="command rate (default 50)")
     s.add_argument("--id", dest="pilot_id", help="pilot id for the liveliness token (default host-pid)")
+    s.add_argument("--lease-ms", type=int, default=1000, metavar="MS",
+                   help="zenoh lease this station announces: a hung station or a lost link puts the server in "
+                        "fallback after at most this long (default %(default)s; zenoh's own is 10000; a "
+                        "--zenoh-config lease wins)")
     s.add_argument("--duration", type=float, metavar="S", help="quit after S seconds")
     s.add_argument("--headless", action="store_true", help="no window (same as SDL_VIDEODRIVER=dummy)")
     s.add_argument("--screenshot", metavar="PNG", help="save the window to PNG when quitting")

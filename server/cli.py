@@ -57,7 +57,16 @@ def main(argv: list[str] | None = None) -> int:
     cmd_parser = argparse.ArgumentParser(prog=f"flexflight {name}", description=commands[name][1])
     module.add_arguments(cmd_parser)
     args = cmd_parser.parse_args(rest)
-    return int(module.run(args) or 0)
+    try:
+        return int(module.run(args) or 0)
+    except Exception as e:
+        # A bad --zenoh-config (or zenoh flag) in any command: one clear line, no traceback.  Looked up, not
+        # imported: commands that never touch zenoh do not pay for importing it.
+        zenoh_config = sys.modules.get("server.zenoh_config")
+        if zenoh_config is not None and isinstance(e, zenoh_config.ZenohConfigError):
+            print(f"flexflight {name}: {e}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -98,11 +98,25 @@ def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     return config
 
 
-def client_config(connect=None, config_file=None, listen=None) -> zenoh.Config:
-    """A client: connects to the server (default tcp/127.0.0.1:7447), listens nowhere."""
-    return build_config(
+ZENOH_DEFAULT_LEASE_MS = 10_000
+
+
+def client_config(connect=None, config_file=None, listen=None, lease_ms: int | None = None) -> zenoh.Config:
+    """A client: connects to the server (default tcp/127.0.0.1:7447), listens nowhere.
+
+    lease_ms: the lease this client announces (the server drops its session,
+    and its liveliness tokens, that long after it last heard from it), unless
+    a --zenoh-config file sets one; keep-alives go 4 times per lease.
+    """
+    config = build_config(
         mode="client", listen=listen, connect=connect, config_file=config_file, default_connect=[DEFAULT_ENDPOINT]
     )
+    if lease_ms is not None and json.loads(config.get_json("transport/link/tx/lease")) == ZENOH_DEFAULT_LEASE_MS:
+        if lease_ms < 100:
+            raise ZenohConfigError(f"lease {lease_ms} ms is too short (at least 100 ms)")
+        _insert(config, "transport/link/tx/lease", int(lease_ms))
+        _insert(config, "transport/link/tx/keep_alive", 4)
+    return config
 
 
 def _insert(config: zenoh.Config, key: str, value) -> None:

@@ -27,7 +27,7 @@ from tests.conftest import REPO, free_port
 
 pytestmark = pytest.mark.timeout(180)
 
-PILOT_LEASE_MS = 1000  # the zenoh lease the SIGSTOPped pilot announces (its own config)
+PILOT_LEASE_MS = 1000  # the zenoh lease `flexflight pilot` announces by default (--lease-ms)
 KILL_DETECTION_LIMIT_S = 0.1
 LEASE_SLACK_S = 0.1  # the server's timers and loop on a loaded machine
 
@@ -163,14 +163,13 @@ def test_sigkilled_pilot_falls_back_to_trim_within_100_ms(server_process):
     assert r["cleared"]["status"] == P.STATUS_RUNNING
 
 
-def test_sigstopped_pilot_falls_back_within_its_lease(server_process, tmp_path):
+def test_sigstopped_pilot_falls_back_within_its_lease(server_process):
+    """`flexflight pilot` announces a 1 s zenoh lease by default (`--lease-ms`): a hung station is noticed in 1 s."""
     srv = server_process(name="stoppilot")
-    cfg = tmp_path / "pilot-zenoh.json5"
-    cfg.write_text("{ transport: { link: { tx: { lease: %d, keep_alive: 4 } } } }\n" % PILOT_LEASE_MS)
     lease = PILOT_LEASE_MS / 1e3
-    r, detections = lose_pilot_until_quiet(srv, signal.SIGSTOP, lease + LEASE_SLACK_S, "--zenoh-config", str(cfg))
+    r, detections = lose_pilot_until_quiet(srv, signal.SIGSTOP, lease + LEASE_SLACK_S)
     detected = detections[-1]
-    print(f"SIGSTOPped pilot announcing a {PILOT_LEASE_MS} ms lease: detected after {100 * detected / lease:.0f} % "
+    print(f"SIGSTOPped pilot with the default {PILOT_LEASE_MS} ms lease: detected after {100 * detected / lease:.0f} % "
           "of the lease")
     # the lease expired it (not a closed link), within the lease (+ scheduling slack)
     assert 0.5 * lease < detected <= lease + LEASE_SLACK_S, detections

@@ -1,11 +1,15 @@
-"""`flexflight serve` refuses bad set-ups with a clear message and exit status 2."""
+"""`flexflight serve` (and the client commands) refuse bad set-ups with a clear message and exit status 2."""
 
 import argparse
+import os
 import socket
+import subprocess
+import sys
 
 import pytest
 
 from server import serve_cmd
+from tests.conftest import REPO
 
 
 def run_serve(*argv: str) -> int:
@@ -41,3 +45,17 @@ def test_port_in_use_exits_2(capsys):
         port = s.getsockname()[1]
         assert run_serve("--listen", f"tcp/127.0.0.1:{port}") == 2
     assert "cannot open zenoh session" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["script", "record", "pilot"])
+def test_client_commands_report_a_bad_zenoh_config_in_one_line(command, tmp_path):
+    """Any client command: exit 2 and one line naming the file, never a traceback."""
+    missing = tmp_path / "missing.json5"
+    extra = {"script": [str(REPO / "examples" / "maneuvers" / "elevator_doublet.yaml")], "record": ["--out", "x.rrd"],
+             "pilot": ["--headless", "--duration", "1"]}[command]
+    proc = subprocess.run([sys.executable, "-m", "server.cli", command, "--zenoh-config", str(missing), *extra],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr and str(missing) in proc.stderr, proc.stderr
+    assert proc.stderr.strip().count("\n") == 0, proc.stderr

@@ -140,3 +140,15 @@ def test_zenoh_config_file_and_flag_precedence(tmp_path):
         server_config(config_file=tmp_path / "missing.json5")
     with pytest.raises(ZenohConfigError):
         server_config(listen=["nonsense"])
+
+
+def test_client_lease_flag_and_file_precedence(tmp_path):
+    """`--lease-ms` (the pilot's) sets the announced lease, keep-alives 4 per lease; a config file's lease wins."""
+    c = client_config(lease_ms=1000)
+    assert get(c, "transport/link/tx/lease") == 1000 and get(c, "transport/link/tx/keep_alive") == 4
+    assert get(client_config(), "transport/link/tx/lease") == 10_000  # zenoh's own default otherwise
+    f = tmp_path / "lease.json5"
+    f.write_text("{ transport: { link: { tx: { lease: 3000 } } } }")
+    assert get(client_config(config_file=f, lease_ms=1000), "transport/link/tx/lease") == 3000
+    with pytest.raises(ZenohConfigError, match="too short"):
+        client_config(lease_ms=10)
