@@ -30,6 +30,7 @@ import threading
 import time
 from typing import Any, Callable
 
+import numpy as np
 import zenoh
 
 from server import protocol as P
@@ -147,6 +148,10 @@ class SimServer:
         self.pacer = Pacer(sim.dt, clock, self.speed, max_catchup_s)
         self.spec = P.CommandSpec.from_controls((c.wire_name, c.kind) for c in sim.vehicle.controls)
         self.inbox = CommandInbox(self.spec)
+        # For `info`: static, and ~20 kB of JSON for a vehicle with mode shapes (0.5 ms to encode): encoded once,
+        # spliced into each reply, so info queries cost the loop no more than before.
+        self._geometry = _geometry(sim.vehicle, sim.n_modes)
+        self._geometry_json = b',"geometry":' + P.encode(self._geometry) if self._geometry is not None else b""
 
         # What `status` is made of (see the module docstring).
         self.paused = paused  # lockstep: steps only through ctl/step
@@ -494,14 +499,15 @@ class SimServer:
             query = self.info_queryable.try_recv()
             if query is None:
                 break
-            self._reply(query, self.info())
+            self._reply(query, self.info(geometry=False), splice=self._geometry_json)
         for _ in range(QUERY_QUEUE):
             query = self.ctl_queryable.try_recv()
             if query is None:
                 break
             self._reply(query, self._control(query))
 
-    def _reply(self, query: zenoh.Query, body: dict[str, Any]) -> None:
+    def _reply(self, query: zenoh.Query, body: dict[str, Any], splice: bytes = b"") -> None:
+        """Reply with `body` as JSON; `splice`: pre-encoded `,"key":value` members added to it."""
         key = str(query.key_expr)
         try:
             if "*" in key or "$" in key:
@@ -509,6 +515,8 @@ class SimServer:
             else:
                 try:
                     payload = P.encode(body)
+                    if splice and body.get("ok"):
+                        payload = payload[:-1] + splice + b"}"
                 except P.NonFiniteError as e:
                     payload = P.encode(P.reply_error(f"reply held a non-finite value in {e.path}"))
                 query.reply(key, payload, encoding=zenoh.Encoding.APPLICATION_JSON)
@@ -599,7 +607,8 @@ class SimServer:
         return P.reply_ok(steps=done, state=self.last_state)
 
     # ------------------------------------------------------------ info
-    def info(self) -> dict[str, Any]:
+    def info(self, geometry: bool = True) -> dict[str, Any]:
+        """The `P/info` reply; geometry=False leaves out the (static, large) outline."""
         v = self.sim.vehicle
         fields = [{"name": n, "unit": u, "description": d} for n, u, d in P.STATE_ENVELOPE_FIELDS]
         seen = {f["name"] for f in fields}
@@ -646,6 +655,7 @@ class SimServer:
             pilots=sorted(k[len(self.keys.base) + len("/pilot/"):] for k in self.pilots),
             trim_condition=dict(self.trim_condition),
             keys=self.keys.as_dict(),
+            **({"geometry": self._geometry} if geometry else {}),
         )
 
     def _describe(self) -> str:
@@ -654,6 +664,20 @@ class SimServer:
             f"serving {self.sim.vehicle.name} as {self.keys.base} at {self.rate_hz:g} Hz ({clock}), "
             f"state every {self.publish_every} step(s)"
         )
+
+
+def _geometry(vehicle, n_modes: int) -> dict[str, Any] | None:
+    """The vehicle's outline for drawing (body axes, m), with the shapes of the modes simulated: clients on
+    another machine (a recorder, a viewer) need not have the vehicle file."""
+    g = getattr(vehicle, "geometry", None)
+    if g is None:
+        return None
+    out: dict[str, Any] = {"points_m": np.asarray(g.points_m, float).tolist(),
+                           "lines": [list(map(int, line)) for line in g.lines]}
+    shapes = g.mode_shapes_m
+    if shapes is not None and len(shapes) >= n_modes:
+        out["mode_shapes_m"] = np.asarray(shapes[:n_modes], float).tolist()
+    return out
 
 
 def _mode_names(vehicle, n_modes: int) -> list[str]:

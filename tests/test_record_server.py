@@ -131,6 +131,22 @@ def test_sigint_and_sigterm_write_complete_files(server_process, tmp_path):
         assert verify.returncode == 0, verify.stdout + verify.stderr
 
 
+def test_outline_and_mode_shapes_come_from_the_server(server_process, tmp_path):
+    """A vehicle the recorder has no file for: the elastic outline comes from the server's `info`."""
+    text = (REPO / "vehicles" / "straight_wing_elastic.yaml").read_text()
+    vehicle = tmp_path / "elsewhere.yaml"
+    vehicle.write_text(text.replace("\nname: straight_wing_elastic\n", "\nname: wing_not_on_disk\n", 1))
+    srv = server_process("--vehicle", str(vehicle), name="recgeo")
+    out = tmp_path / "geo.rrd"
+    rec = start_recorder(srv, out)
+    time.sleep(1.0)
+    rec.send_signal(signal.SIGTERM)
+    text = finish(rec)
+    assert rec.returncode == 0, text
+    paths = entity_paths(out)  # the deformed outline is drawn only when the mode shapes are known
+    assert {"world/airplane/outline", "world/airplane/elastic"} <= paths, sorted(paths)
+
+
 def test_no_server_clear_message(tmp_path):
     port = free_port()
     t0 = time.monotonic()

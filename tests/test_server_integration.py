@@ -132,6 +132,9 @@ def test_info_describes_every_state_field(shared):
             assert key in fields, f"{key} not described"
     assert {c["wire"] for c in info["controls"]} >= {"elevator_rad", "throttle"}
     assert info["keys"]["state"] == shared.keys.state
+    g = info["geometry"]  # the B-1 outline (no mode shapes in its file), for clients without the vehicle file
+    assert len(g["points_m"]) == 10 and all(len(p) == 3 for p in g["points_m"])
+    assert len(g["lines"]) == 9 and "mode_shapes_m" not in g
 
 
 def test_step_is_refused_while_running(shared):
