@@ -8,12 +8,13 @@ serve` (realtime, --rate), `flexflight record --out` for the whole run,
 `flexflight script` cycling through examples/maneuvers/*.yaml in real time
 (each one resets the server, flies, writes its CSV/NPZ), and a probe: a
 1 kHz sleep loop with 100 us of work per tick (about the loop's duty cycle)
-that measures the platform's own stalls at the same time.  This process samples the server's resident memory
-once a second (psutil) and keeps every diag message.
+that measures the platform's own stalls at the same time.  This process samples the server's and the
+recorder's resident memory once a second (psutil) and keeps every diag message.
 
 Pass criteria (exit status 0 when all hold, 1 otherwise):
-- memory flat: median RSS of the last window within 5 % of the first window
-  after warm-up (windows: 10 % of the run, at least 10 s; warm-up the same);
+- memory flat, server and recorder each: median RSS of the last window
+  within 5 % of the first window after warm-up (windows: 10 % of the run, at
+  least 10 s; warm-up the same);
 - no overrun beyond the platform baseline: every overrun of the server (a
   stall beyond its 100 ms catch-up bound) falls on a moment when the probe
   beside it was stalled too (woke up more than 20 ms late): the machine's
@@ -224,6 +225,7 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
     events: dict[str, int] = {}
     overrun_events: list[tuple[float, float, int]] = []
     rss: list[tuple[float, int]] = []
+    recorder_rss: list[tuple[float, int]] = []
     scripts: list[dict] = []
     stop = threading.Event()
     try:
@@ -269,11 +271,14 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
             flyer = threading.Thread(target=fly_scripts, daemon=True)
             flyer.start()
             proc_info = psutil.Process(server.pid)
+            recorder_info = psutil.Process(recorder.pid)
             next_report = t0 + 60.0
             while time.monotonic() < t_end:
                 if server.poll() is not None:
                     raise RuntimeError(f"server exited with {server.returncode}")
                 rss.append((time.monotonic() - t0, proc_info.memory_info().rss))
+                if recorder.poll() is None:
+                    recorder_rss.append((time.monotonic() - t0, recorder_info.memory_info().rss))
                 if time.monotonic() >= next_report:
                     d = diags[-1] if diags else {}
                     log(f"soak: {time.monotonic() - t0:5.0f} s  rss {rss[-1][1] / 2**20:6.1f} MiB  "
@@ -319,13 +324,30 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
         "overruns_unexplained": unexplained,
     }
     figures = _figures(seconds, rate_hz, rss, diag_end, events, scripts, probe_fig, recorder_rc, server_rc, work)
+    figures["recorder_rss"] = _rss_figures(recorder_rss, seconds)
     figures["server_args"] = list(server_args)
     return figures
 
 
-def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, server_rc, work: Path) -> dict:
+def _rss_windows(seconds: float) -> tuple[float, float]:
+    """(window, warm-up) of the memory criterion: 10 % of the run, at least 10 s each."""
     window = max(10.0, 0.1 * seconds)
-    warm = window
+    return window, window
+
+
+def _rss_figures(rss: list[tuple[float, int]], seconds: float) -> dict:
+    """Median RSS of the first window after warm-up and of the last one, and the growth between them."""
+    window, warm = _rss_windows(seconds)
+    early = [r for t, r in rss if warm <= t < warm + window]
+    late = [r for t, r in rss if t >= seconds - window]
+    if not early or not late:
+        return {"early_mib": None, "late_mib": None, "growth_pct": None}
+    a, b = statistics.median(early), statistics.median(late)
+    return {"early_mib": round(a / 2**20, 2), "late_mib": round(b / 2**20, 2), "growth_pct": round(100.0 * (b - a) / a, 3)}
+
+
+def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, server_rc, work: Path) -> dict:
+    window, warm = _rss_windows(seconds)
     early = [r for t, r in rss if warm <= t < warm + window]
     late = [r for t, r in rss if t >= seconds - window]
     rss_early, rss_late = statistics.median(early), statistics.median(late)
@@ -377,6 +399,9 @@ def check(f: dict) -> list[str]:
     failed = []
     if not f["rss_growth_pct"] < RSS_GROWTH_LIMIT_PCT:
         failed.append(f"resident memory grew {f['rss_growth_pct']:.2f} % (limit {RSS_GROWTH_LIMIT_PCT:g} %)")
+    rec = f.get("recorder_rss", {}).get("growth_pct")
+    if rec is None or not rec < RSS_GROWTH_LIMIT_PCT:
+        failed.append(f"recorder resident memory grew {rec} % (limit {RSS_GROWTH_LIMIT_PCT:g} %)")
     unexplained = f["probe"]["overruns_unexplained"]
     if unexplained:
         failed.append(f"{sum(u['overruns'] for u in unexplained)} overrun(s) while the platform probe was not "
@@ -399,13 +424,19 @@ def check(f: dict) -> list[str]:
     return failed
 
 
+def _rss_text(r: dict) -> str:
+    if r.get("growth_pct") is None:
+        return "not measured"
+    return f"{r['early_mib']:.1f} MiB -> {r['late_mib']:.1f} MiB ({r['growth_pct']:+.2f} %)"
+
+
 def report(f: dict) -> str:
     p = f["probe"]
     return "\n".join([
         f"soak {f['seconds']:g} s at {f['rate_hz']:g} Hz {' '.join(f.get('server_args', []))} with recorder + "
         f"scripted client ({f['scripts_run']} maneuvers)",
         f"  memory: RSS {f['rss_early_mib']:.1f} MiB -> {f['rss_late_mib']:.1f} MiB ({f['rss_growth_pct']:+.2f} %), "
-        f"max {f['rss_max_mib']:.1f} MiB",
+        f"max {f['rss_max_mib']:.1f} MiB; recorder {_rss_text(f.get('recorder_rss') or {})}",
         f"  rate: {f['achieved_rate_hz']:.3f} Hz over {f['wall_s']:.0f} s (lowest 1 s window {f['min_window_rate_hz']:.1f} Hz)",
         f"  lock: steps*dt + slipped - wall = {f['lock_error_s']:+.4f} s; max |sim - wall| "
         f"{f['max_abs_sim_minus_wall_no_overrun_s'] * 1e3:.1f} ms in windows without overrun "
