@@ -593,7 +593,7 @@ class StateLogger:
             self._archive_step(force=True)
         for rec in self._recs:
             try:
-                rec.flush(timeout_sec=max(self.flush_timeout_s, 5.0))
+                rec.flush(timeout_sec=self.flush_timeout_s)
             except RuntimeError:  # a slow or absent viewer: counted, never fatal
                 self.sink_timeouts += 1
 

@@ -147,6 +147,50 @@ def test_outline_and_mode_shapes_come_from_the_server(server_process, tmp_path):
     assert {"world/airplane/outline", "world/airplane/elastic"} <= paths, sorted(paths)
 
 
+def test_streams_to_a_viewer_endpoint(server_process, tmp_path):
+    """`--viewer-url`: the stream reaches a real Rerun gRPC endpoint (`rerun --save`, headless), blueprint too."""
+    port = free_port()
+    saved = tmp_path / "viewer_side.rrd"
+    viewer = subprocess.Popen([sys.executable, "-m", "rerun", "--port", str(port), "--save", str(saved)],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    srv = server_process(name="recview")
+    try:
+        deadline = time.monotonic() + 30
+        while not _port_open(port):
+            assert viewer.poll() is None and time.monotonic() < deadline, viewer.stdout.read() if viewer.poll() else ""
+            time.sleep(0.1)
+        rec = subprocess.Popen(
+            [sys.executable, "-m", "server.cli", "record", *srv.cli_args(),
+             "--viewer-url", f"rerun+http://127.0.0.1:{port}/proxy"],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        assert rec.stdout.readline().startswith("recording "), rec.stdout.read()
+        time.sleep(2.0)
+        rec.send_signal(signal.SIGINT)
+        text = finish(rec)
+        assert rec.returncode == 0, text
+        written = int(re.search(r"stopped \(SIGINT\): (\d+) states", text).group(1))
+    finally:
+        viewer.send_signal(signal.SIGINT)
+        try:
+            viewer.wait(20)
+        except subprocess.TimeoutExpired:
+            os.killpg(viewer.pid, signal.SIGKILL)
+    t, v = read_scalars(saved)["flight/airspeed"]
+    assert len(t) == written > 1500 and np.isfinite(v).all()  # every state the recorder wrote reached the viewer
+    assert np.all(np.diff(t) > 0)  # once each, in order
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert rr.chunk.RrdReader(str(saved)).blueprints()  # the layout went to the viewer with the data
+
+
+def _port_open(port: int) -> bool:
+    import socket
+
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
 def test_no_server_clear_message(tmp_path):
     port = free_port()
     t0 = time.monotonic()
