@@ -25,9 +25,27 @@ from pathlib import Path
 
 import pytest
 
+from server import protocol as P
+
 REPO = Path(__file__).resolve().parents[1]
 READY_TIMEOUT_S = 120.0  # generous: a cold numba cache compiles the kernels first
 STOP_TIMEOUT_S = 10.0
+
+
+def all_finite(obj) -> bool:
+    """No NaN/inf anywhere in a decoded message (the protocol's own check)."""
+    return P.find_non_finite(obj) is None
+
+
+def kill_group(proc: subprocess.Popen) -> None:
+    """SIGKILL a child's process group (SIGCONT too, in case it was stopped) and reap it."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+            os.killpg(proc.pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+    proc.wait(10)
 
 
 def free_port() -> int:

@@ -26,7 +26,7 @@ import pytest
 
 from server import protocol as P
 from server.soak import DiagLog, StallProbe
-from tests.conftest import REPO
+from tests.conftest import REPO, kill_group
 
 pytestmark = pytest.mark.timeout(240)
 CONSUMER_RCVBUF = 4096
@@ -119,13 +119,6 @@ def start_consumer(srv, mode: str) -> subprocess.Popen:
     return proc
 
 
-def stop_consumer(proc: subprocess.Popen) -> None:
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-        os.killpg(proc.pid, signal.SIGCONT)
-    except ProcessLookupError:
-        pass
-    proc.wait(10)
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +133,7 @@ def test_bad_consumer_does_not_slow_the_loop(srv, mode):
         got = _measure(srv, mode, healthy)
     finally:
         if healthy.poll() is None:
-            stop_consumer(healthy)
+            kill_group(healthy)
     attempts, log, m0, m1, status = got["attempts"], got["log"], got["m0"], got["m1"], got["status"]
     seqs = [q for t, q in got["healthy"] if log.items[m0][0] <= t <= log.items[m1][0]]
     span = seqs[-1] - seqs[0] + 1
@@ -175,7 +168,7 @@ def _measure(srv, mode: str, healthy: subprocess.Popen) -> dict:
                     m1 = m0 + 3
                     assert proc.poll() is None, "the bad consumer must still be there"
                 finally:
-                    stop_consumer(proc)
+                    kill_group(proc)
             base, with_it = log.rate(b0, b1), log.rate(m0, m1)
             platform = probe.stalls(log.items[b0][0] - 1.0, log.items[m1][0], over_s=0.1)
             wb = [log.items[i][1]["work_us"]["p99"] for i in range(b0 + 1, b1 + 1)]

@@ -23,7 +23,7 @@ import pytest
 from clients.client import ControlError
 from server import protocol as P
 from server.soak import StallProbes
-from tests.conftest import REPO, free_port
+from tests.conftest import REPO, all_finite, free_port, kill_group
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -31,15 +31,6 @@ PILOT_LEASE_MS = 1000  # the zenoh lease `flexflight pilot` announces by default
 KILL_DETECTION_LIMIT_S = 0.1
 LEASE_SLACK_S = 0.1  # the server's timers and loop on a loaded machine
 
-
-def all_finite(obj) -> bool:
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    if isinstance(obj, dict):
-        return all(all_finite(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(all_finite(v) for v in obj)
-    return True
 
 
 class NoNaNWatch:
@@ -82,14 +73,6 @@ def pilot_process(srv, pilot_id: str, *extra: str) -> subprocess.Popen:
     return proc
 
 
-def kill_group(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-            os.killpg(proc.pid, signal.SIGCONT)
-        except ProcessLookupError:
-            pass
-    proc.wait(10)
 
 
 def fly_then_lose_pilot(srv, sig: int, *pilot_args: str) -> dict:

@@ -7,7 +7,6 @@ with a baseline measured in the same test, never with an absolute figure.
 from __future__ import annotations
 
 import json
-import math
 import random
 import subprocess
 import sys
@@ -19,22 +18,13 @@ import zenoh
 from clients.client import ControlError
 from server import protocol as P
 from server.soak import DiagLog, StallProbe
-from tests.conftest import REPO
+from tests.conftest import REPO, all_finite
 
 pytestmark = pytest.mark.timeout(180)
 
 SPEC = P.CommandSpec.from_controls([("elevator_rad", "surface"), ("throttle", "throttle")])
 FLOOD_N = 10_000
 
-
-def all_finite(obj) -> bool:
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    if isinstance(obj, dict):
-        return all(all_finite(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(all_finite(v) for v in obj)
-    return True
 
 
 def put_blocking(session: zenoh.Session, key: str, payload: bytes) -> None:

@@ -101,6 +101,17 @@ def count_commands(watch: Watch, pilot, attack) -> tuple[int, int]:
     )
 
 
+def commands_from_session(watch: Watch, pilot, handle, session_args: tuple, ids: list[int],
+                          settle_s: float = 0.0) -> tuple[int, int]:
+    """count_commands for `ids` put to P/cmd from a fresh raw_session(handle.endpoint, *session_args)."""
+    session = raw_session(handle.endpoint, *session_args)
+    try:
+        time.sleep(settle_s)
+        return count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, ids))
+    finally:
+        session.close()
+
+
 def attack_ids(n: int = N_ATTACK) -> list[int]:
     """Increasing ids below any later pilot id (so one applied would not lock the pilot out)."""
     base = time.time_ns() // 1000 - 10 * n
@@ -233,11 +244,7 @@ def test_anonymous_peers_apply_nothing(secure):
     with pytest.raises(zenoh.ZError):
         raw_session(handle.endpoint, mode="client").close()  # a client session is refused outright
     ids = attack_ids()
-    session = raw_session(handle.endpoint, mode="peer")  # a peer opens, but alone
-    try:
-        received, accepted = count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, ids))
-    finally:
-        session.close()
+    received, accepted = commands_from_session(watch, pilot, handle, ("peer",), ids)  # a peer opens, but alone
     assert (received, accepted) == (0, 0), f"anonymous peer: {accepted} of {N_ATTACK} applied"
     assert watch.seen(ids) == 0
 
@@ -251,11 +258,7 @@ def test_wrong_password_applies_nothing(secure):
     with pytest.raises(zenoh.ZError):
         raw_session(handle.endpoint, "client", "intruder", password).close()  # the right password, unknown user
     ids = attack_ids()
-    session = raw_session(handle.endpoint, "peer", user, wrong)
-    try:
-        received, accepted = count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, ids))
-    finally:
-        session.close()
+    received, accepted = commands_from_session(watch, pilot, handle, ("peer", user, wrong), ids)
     assert (received, accepted) == (0, 0), f"wrong password: {accepted} of {N_ATTACK} applied"
     assert watch.seen(ids) == 0
 
@@ -317,12 +320,8 @@ def test_same_attacks_land_without_secure(server_process, tmp_path):
         watch = PlainWatch()
         watch.states.get(5.0)
         ids = attack_ids()
-        session = raw_session(handle.endpoint, mode="peer")
-        try:
-            time.sleep(0.5)  # a peer needs a moment to learn the server's subscriber
-            anonymous = count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, ids))
-        finally:
-            session.close()
+        # a peer needs a moment to learn the server's subscriber
+        anonymous = commands_from_session(watch, pilot, handle, ("peer",), ids, settle_s=0.5)
         wild = attack_ids()
         wildcard = count_commands(watch, pilot, lambda: put_commands(pilot.session, f"{handle.keys.base}/*", wild))
     assert anonymous == (N_ATTACK, N_ATTACK)

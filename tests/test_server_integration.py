@@ -6,28 +6,18 @@ benchmark's job); waits are bounded so a broken server fails, not hangs.
 
 from __future__ import annotations
 
-import math
 import signal
 import threading
 import time
 
 import pytest
-import zenoh
 
 from clients.client import ControlError
 from server import protocol as P
+from tests.conftest import all_finite
 
 pytestmark = pytest.mark.timeout(120)
 
-
-def all_finite(obj) -> bool:
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    if isinstance(obj, dict):
-        return all(all_finite(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(all_finite(v) for v in obj)
-    return True
 
 
 def without_seq(state: dict) -> dict:
