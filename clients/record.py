@@ -39,6 +39,8 @@ import time
 import uuid
 from pathlib import Path
 
+import orjson
+
 # Process settings for the SDK, effective only before rerun is first imported, never over the user's own:
 # - the write-ahead file has no footer on purpose (replaced at clean shutdown): keep the SDK's warning out;
 # - the SDK's allocator (mimalloc) returns freed pages at once: with its default purge delay the two streams'
@@ -118,8 +120,6 @@ class _StateQueue:
 
     def drain(self, limit: int = 5000):
         """Decoded state dicts waiting now (at most `limit`, so signals and flushes are not held off)."""
-        import orjson
-
         for _ in range(limit):
             sample = self._sub.try_recv()
             if sample is None:

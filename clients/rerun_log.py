@@ -171,32 +171,6 @@ class _SimTimes:
         return self._arr
 
 
-class _ScalarsColumn:
-    """(rows, width) floats as the `Scalars:scalars` column of `send_columns` (descriptor + list<double> array).
-
-    What `rr.Scalars.columns(scalars=...)` produces, without its per-call
-    conversion machinery (a few times the cost of the send itself);
-    tests/test_record_log.py checks the two give the same column.
-    """
-
-    __slots__ = ("_arr",)
-    _DESCRIPTOR = rr.Scalars.descriptor_scalars()
-
-    def __init__(self, values: np.ndarray):
-        # A copy, always: pa.array wraps a float64 buffer without copying, the SDK encodes it later on its own
-        # threads, and the logger reuses its row buffers (a view would be overwritten before it is written).
-        values = np.array(values, dtype=np.float64, order="C", copy=True)
-        rows, width = values.shape
-        offsets = pa.array(np.arange(0, rows * width + 1, width, dtype=np.int32))
-        self._arr = pa.ListArray.from_arrays(offsets, pa.array(values.reshape(-1)))
-
-    def component_descriptor(self):
-        return self._DESCRIPTOR
-
-    def as_arrow_array(self) -> pa.Array:
-        return self._arr
-
-
 class _ArrowColumn:
     """A component column of `send_columns` built directly with pyarrow (rerun's `ComponentColumn` protocol)."""
 
@@ -221,6 +195,23 @@ def _offsets(rows: int, per_row: int) -> pa.Array:
     return pa.array(np.arange(0, rows * per_row + 1, per_row, dtype=np.int32))
 
 
+_SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
+
+
+def _scalars_column(values: np.ndarray) -> _ArrowColumn:
+    """(rows, width) floats as the `Scalars:scalars` column of `send_columns` (list<double> per row).
+
+    What `rr.Scalars.columns(scalars=...)` produces, without its per-call
+    conversion machinery (a few times the cost of the send itself);
+    tests/test_record_log.py checks the two give the same column.
+    """
+    # A copy, always: pa.array wraps a float64 buffer without copying, the SDK encodes it later on its own
+    # threads, and the logger reuses its row buffers (a view would be overwritten before it is written).
+    values = np.array(values, dtype=np.float64, order="C", copy=True)
+    rows, width = values.shape
+    return _ArrowColumn(_SCALARS_DESCRIPTOR, pa.ListArray.from_arrays(_offsets(rows, width), pa.array(values.reshape(-1))))
+
+
 def _elastic_columns(segs: np.ndarray) -> list[_ArrowColumn]:
     """(rows, lines, 2, 3) segments as `LineStrips3D` strips + colours, one batch of `lines` strips per row.
 
@@ -240,7 +231,7 @@ def _elastic_columns(segs: np.ndarray) -> list[_ArrowColumn]:
 def _send(rec: rr.RecordingStream, entity: str, kind: str, times: _SimTimes, arrays: tuple) -> None:
     """One `send_columns` of `kind` rows: the same call for the write-ahead and archive streams."""
     if kind == "scalars":
-        cols = [_ScalarsColumn(arrays[0])]
+        cols = [_scalars_column(arrays[0])]
     elif kind == "pose":
         cols = rr.Transform3D.columns(translation=arrays[0], quaternion=arrays[1])
     elif kind == "elastic":
@@ -365,7 +356,7 @@ class StateLogger:
         conversion code, during which a just-started recorder wrote nothing."""
         one = np.zeros((1, 3))
         _SimTimes(np.zeros(1))
-        _ScalarsColumn(one)
+        _scalars_column(one)
         rr.Transform3D.columns(translation=one, quaternion=np.array([[0.0, 0.0, 0.0, 1.0]]))
         rr.Points3D.columns(positions=one)
         _elastic_columns(np.zeros((1, 1, 2, 3)))

@@ -348,9 +348,7 @@ def _rss_figures(rss: list[tuple[float, int]], seconds: float) -> dict:
 
 def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, server_rc, work: Path) -> dict:
     window, warm = _rss_windows(seconds)
-    early = [r for t, r in rss if warm <= t < warm + window]
-    late = [r for t, r in rss if t >= seconds - window]
-    rss_early, rss_late = statistics.median(early), statistics.median(late)
+    server_rss = _rss_figures(rss, seconds)
     first, last = diags[0], diags[-1]
     wall = last["uptime_s"] - first["uptime_s"]
     steps = last["steps"] - first["steps"]
@@ -360,10 +358,10 @@ def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, 
     return {
         "seconds": seconds,
         "rate_hz": rate_hz,
-        "rss_early_mib": round(rss_early / 2**20, 2),
-        "rss_late_mib": round(rss_late / 2**20, 2),
+        "rss_early_mib": server_rss["early_mib"],
+        "rss_late_mib": server_rss["late_mib"],
         "rss_max_mib": round(max(r for _, r in rss) / 2**20, 2),
-        "rss_growth_pct": round(100.0 * (rss_late - rss_early) / rss_early, 3),
+        "rss_growth_pct": server_rss["growth_pct"],
         "rss_windows_s": [warm, warm + window, seconds - window, seconds],
         "wall_s": round(wall, 3),
         "steps": steps,
@@ -397,11 +395,10 @@ def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, 
 def check(f: dict) -> list[str]:
     """The criteria that failed (empty: the soak passed)."""
     failed = []
-    if not f["rss_growth_pct"] < RSS_GROWTH_LIMIT_PCT:
-        failed.append(f"resident memory grew {f['rss_growth_pct']:.2f} % (limit {RSS_GROWTH_LIMIT_PCT:g} %)")
-    rec = f.get("recorder_rss", {}).get("growth_pct")
-    if rec is None or not rec < RSS_GROWTH_LIMIT_PCT:
-        failed.append(f"recorder resident memory grew {rec} % (limit {RSS_GROWTH_LIMIT_PCT:g} %)")
+    for what, growth in (("resident memory", f["rss_growth_pct"]),
+                         ("recorder resident memory", f.get("recorder_rss", {}).get("growth_pct"))):
+        if growth is None or not growth < RSS_GROWTH_LIMIT_PCT:
+            failed.append(f"{what} grew {growth} % (limit {RSS_GROWTH_LIMIT_PCT:g} %)")
     unexplained = f["probe"]["overruns_unexplained"]
     if unexplained:
         failed.append(f"{sum(u['overruns'] for u in unexplained)} overrun(s) while the platform probe was not "

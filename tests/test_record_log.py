@@ -272,7 +272,7 @@ def test_fast_scalar_columns_match_the_sdk_path(tmp_path):
     values = np.random.default_rng(1).normal(size=(40, 3))
     rec.send_columns("sdk", indexes=[rr.TimeColumn(rerun_log.TIMELINE, duration=np.rint(t * 1e9).astype("timedelta64[ns]"))],
                      columns=rr.Scalars.columns(scalars=values))
-    rec.send_columns("ours", indexes=[rerun_log._SimTimes(t)], columns=[rerun_log._ScalarsColumn(values)])
+    rec.send_columns("ours", indexes=[rerun_log._SimTimes(t)], columns=[rerun_log._scalars_column(values)])
     rec.disconnect()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
