@@ -1,6 +1,6 @@
 """Client library for a flexflight server: connect, stream state, command, control.
 
-    from clients.client import Client
+    from flexflight.clients.client import Client
     with Client(connect=["tcp/127.0.0.1:7447"]) as c:   # name found by discovery
         c.wait_for_server(timeout_s=5)
         states = c.subscribe_state()
@@ -22,8 +22,8 @@ from typing import Any, Callable, Iterable
 
 import zenoh
 
-from server import protocol as P
-from server.zenoh_config import client_config
+from flexflight.server import protocol as P
+from flexflight.server.zenoh_config import client_config
 
 DEFAULT_TIMEOUT_S = 5.0
 CLIENT_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # same lane as the server's state: keeps cmd/step order

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from server import protocol as P
+from flexflight.server import protocol as P
 
 
 def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,7 +27,7 @@ def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
 
 def client_from_args(args: argparse.Namespace, wait: bool = True):
     """A connected Client; raises clients.client.ServerNotFound with a clear message."""
-    from clients.client import Client
+    from flexflight.clients.client import Client
 
     client = Client(
         connect=args.connect, prefix=args.prefix, name=args.name, zenoh_config=args.zenoh_config, timeout_s=args.timeout,

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from server.vehicle.units import UnitError, factor, split_quantity
+from flexflight.server.vehicle.units import UnitError, factor, split_quantity
 
 MAX_DURATION_S = 3600.0
 CHANNELS = {"elevator": "elevator_rad", "throttle": "throttle"}  # maneuver channel -> command wire name

@@ -27,8 +27,8 @@ import socket
 import sys
 import time
 
-from clients import pilot_mapping as PM
-from clients.connection import add_connection_arguments
+from flexflight.clients import pilot_mapping as PM
+from flexflight.clients.connection import add_connection_arguments
 
 DEG = 180.0 / math.pi
 
@@ -286,8 +286,8 @@ def run(args) -> int:
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    from clients.client import ClientError
-    from clients.connection import client_from_args
+    from flexflight.clients.client import ClientError
+    from flexflight.clients.connection import client_from_args
 
     try:
         mapping = mapping_from_args(args)

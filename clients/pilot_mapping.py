@@ -28,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-from server.vehicle.units import UnitError, factor, split_quantity
+from flexflight.server.vehicle.units import UnitError, factor, split_quantity
 
 
 class MappingError(ValueError):

@@ -48,8 +48,8 @@ import orjson
 os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd::file_sink=error")
 os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
 
-from clients import rerun_log  # noqa: E402 - after RUST_LOG
-from clients.connection import add_connection_arguments  # noqa: E402
+from flexflight.clients import rerun_log  # noqa: E402 - after RUST_LOG
+from flexflight.clients.connection import add_connection_arguments  # noqa: E402
 
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 ARCHIVE_BATCHER_TICK_S = 2.0  # bar chart and text rows only (see StateLogger): few, and few pending
@@ -141,7 +141,7 @@ class _StateQueue:
 
 def _outline(args, info: dict | None):
     """The outline to draw: --vehicle FILE, else the info reply's geometry or vehicle file."""
-    from server.vehicle import load_vehicle
+    from flexflight.server.vehicle import load_vehicle
 
     if args.vehicle:
         return rerun_log.Outline.from_geometry(load_vehicle(args.vehicle).geometry)
@@ -154,7 +154,7 @@ def _outline(args, info: dict | None):
     vehicle = info.get("vehicle")
     vfile = info.get("vehicle_file") or (vehicle.get("file") if isinstance(vehicle, dict) else None)
     if not vfile and isinstance(vehicle, str):  # the server names its vehicle: look in vehicles/
-        from server.vehicle import VEHICLES_DIR
+        from flexflight.server.vehicle import VEHICLES_DIR
 
         vfile = Path(VEHICLES_DIR) / f"{vehicle}.yaml"
     if vfile and Path(vfile).is_file():
@@ -321,8 +321,8 @@ def run(args) -> int:
         return 2
 
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-    from clients.client import ClientError
-    from clients.connection import client_from_args
+    from flexflight.clients.client import ClientError
+    from flexflight.clients.connection import client_from_args
 
     try:
         client = client_from_args(args)

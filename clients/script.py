@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from clients import maneuvers as M
-from clients.connection import add_connection_arguments
+from flexflight.clients import maneuvers as M
+from flexflight.clients.connection import add_connection_arguments
 
 DEG = 180.0 / math.pi
 
@@ -284,8 +284,8 @@ LINEAR_OUTPUTS = (
 
 def linear_setup(info: dict, vehicle_file: str | None = None):
     """The server's vehicle (its file in vehicles/, or vehicle_file) trimmed at the server's condition."""
-    from server.analysis.trim import trim
-    from server.vehicle import VEHICLES_DIR, load_vehicle
+    from flexflight.server.analysis.trim import trim
+    from flexflight.server.vehicle import VEHICLES_DIR, load_vehicle
 
     path = vehicle_file or Path(VEHICLES_DIR) / f"{info['vehicle']}.yaml"
     vehicle = load_vehicle(path)
@@ -321,7 +321,7 @@ def simulate_linear(model, cols: dict, dt: float):
 
 def compare_linear(info: dict, run: Run, cols: dict, vehicle_file: str | None = None) -> tuple[str, dict]:
     """Per-output differences between the server's nonlinear run and the trimmed linear model."""
-    from server.analysis.linear import linearize
+    from flexflight.server.analysis.linear import linearize
 
     vehicle, tr = linear_setup(info, vehicle_file)
     model = linearize(vehicle, tr)
@@ -387,7 +387,7 @@ def bode_plot(info: dict, run: Run, cols: dict, png: str | Path, vehicle_file: s
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from server.analysis.linear import q_cockpit_per_deg_elevator
+    from flexflight.server.analysis.linear import q_cockpit_per_deg_elevator
 
     sweeps = [s for s in run.maneuver.sweeps() if s.channel == "elevator"]
     if not sweeps:
@@ -429,8 +429,8 @@ def bode_plot(info: dict, run: Run, cols: dict, png: str | Path, vehicle_file: s
 
 
 def run(args) -> int:
-    from clients.client import ClientError
-    from clients.connection import client_from_args
+    from flexflight.clients.client import ClientError
+    from flexflight.clients.connection import client_from_args
 
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     try:

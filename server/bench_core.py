@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 
-from server.core import flat
-from server.sim import Simulation
-from server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
-from server.vehicle.synthetic import with_modes
+from flexflight.server.core import flat
+from flexflight.server.sim import Simulation
+from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
+from flexflight.server.vehicle.synthetic import with_modes
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

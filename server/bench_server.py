@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------ baseline
 def _run_baseline(seconds: float) -> dict:
-    code = f"from server.bench_server import baseline_child; baseline_child({seconds!r})"
+    code = f"from flexflight.server.bench_server import baseline_child; baseline_child({seconds!r})"
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=SOURCE_ROOT, capture_output=True, text=True, timeout=seconds * 3 + 30
     )
@@ -158,11 +158,11 @@ def _free_port() -> int:
 
 
 def _run_server_bench(args: argparse.Namespace) -> dict:
-    from clients.client import Client
+    from flexflight.clients.client import Client
 
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     prefix, name = f"bench-{uuid.uuid4().hex[:6]}", "bench"
-    argv = [sys.executable, "-m", "server.cli", "serve", "--listen", endpoint, "--prefix", prefix, "--name", name,
+    argv = [sys.executable, "-m", "flexflight.server.cli", "serve", "--listen", endpoint, "--prefix", prefix, "--name", name,
             "--rate", str(args.rate), "--publish-every", str(args.publish_every)]
     if args.vehicle:
         argv += ["--vehicle", args.vehicle]
@@ -227,7 +227,7 @@ def _measure(client, args, t_launch: float) -> dict:
     time.sleep(1.5)  # let start-up transients (first diag window, JIT-free but cold caches) pass
 
     probe = subprocess.Popen(
-        [sys.executable, "-c", f"from server.bench_server import probe_child; probe_child({args.duration + 1.0!r})"],
+        [sys.executable, "-c", f"from flexflight.server.bench_server import probe_child; probe_child({args.duration + 1.0!r})"],
         cwd=SOURCE_ROOT, stdout=subprocess.PIPE, text=True,
     )
     recording.set()

@@ -13,16 +13,16 @@ import sys
 
 # command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "check": ("server.vehicle.check_cmd", "validate a vehicle file and print a summary"),
-    "analyze": ("server.analysis.analyze_cmd", "Table 7 comparison: trim, linearize, reduce, poles/zeros"),
-    "bench": ("server.bench_core", "benchmark the jitted RK4 core (prints figures)"),
-    "serve": ("server.serve_cmd", "run the real-time simulation server over zenoh"),
-    "bench-server": ("server.bench_server", "benchmark the running server loop over zenoh (prints figures)"),
-    "pilot": ("clients.pilot", "pilot station: joystick/keyboard to commands"),
-    "script": ("clients.script", "fly a scripted maneuver file against a server"),
-    "record": ("clients.record", "record a server's stream to a Rerun recording"),
-    "build-vehicle": ("server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
-    "gen-secure-config": ("server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
+    "check": ("flexflight.server.vehicle.check_cmd", "validate a vehicle file and print a summary"),
+    "analyze": ("flexflight.server.analysis.analyze_cmd", "Table 7 comparison: trim, linearize, reduce, poles/zeros"),
+    "bench": ("flexflight.server.bench_core", "benchmark the jitted RK4 core (prints figures)"),
+    "serve": ("flexflight.server.serve_cmd", "run the real-time simulation server over zenoh"),
+    "bench-server": ("flexflight.server.bench_server", "benchmark the running server loop over zenoh (prints figures)"),
+    "pilot": ("flexflight.clients.pilot", "pilot station: joystick/keyboard to commands"),
+    "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
+    "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
+    "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
+    "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 
 
@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:
         # A bad --zenoh-config (or zenoh flag) in any command: one clear line, no traceback.  Looked up, not
         # imported: commands that never touch zenoh do not pay for importing it.
-        zenoh_config = sys.modules.get("server.zenoh_config")
+        zenoh_config = sys.modules.get("flexflight.server.zenoh_config")
         if zenoh_config is not None and isinstance(e, zenoh_config.ZenohConfigError):
             print(f"flexflight {name}: {e}", file=sys.stderr)
             return 2

@@ -36,8 +36,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from server import protocol as P
-from server import security as S
+from flexflight.server import protocol as P
+from flexflight.server import security as S
 
 DEFAULT_NAME = "waszak_schmidt_b1"  # the baseline vehicle's key name
 DEFAULT_TLS_ENDPOINT = "tls/127.0.0.1:7447"

@@ -18,7 +18,7 @@ import math
 import time
 from dataclasses import dataclass
 
-from server.protocol import CLOCK_FAST, CLOCK_REALTIME, CLOCKS
+from flexflight.server.protocol import CLOCK_FAST, CLOCK_REALTIME, CLOCKS
 
 DEFAULT_MAX_CATCHUP_S = 0.1
 # Sim may trail wall by this much before it counts as a late event.  Stalls

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from server import protocol as P
+from flexflight.server import protocol as P
 
 SERVER_USER = "flexflight-server"
 PILOT_USER = "flexflight-pilot"

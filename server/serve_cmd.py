@@ -19,8 +19,8 @@ import sys
 import time
 import traceback
 
-from server import protocol as P
-from server.realtime import DEFAULT_MAX_CATCHUP_S
+from flexflight.server import protocol as P
+from flexflight.server.realtime import DEFAULT_MAX_CATCHUP_S
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -88,9 +88,9 @@ def run(args: argparse.Namespace) -> int:
 
     import zenoh
 
-    from server.server import SimServer
-    from server.vehicle import DEFAULT_VEHICLE_PATH, VehicleError, load_vehicle
-    from server.zenoh_config import ZenohConfigError, server_config
+    from flexflight.server.server import SimServer
+    from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, VehicleError, load_vehicle
+    from flexflight.server.zenoh_config import ZenohConfigError, server_config
 
     try:
         vehicle = load_vehicle(args.vehicle or DEFAULT_VEHICLE_PATH, variant=args.variant)
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"flexflight serve: {e}", file=sys.stderr)
         return 2
     if getattr(args, "secure", False):  # issue 6: who may command
-        from server.security import SecurityConfigError, require_secure
+        from flexflight.server.security import SecurityConfigError, require_secure
 
         try:
             for warning in require_secure(zconfig, args.zenoh_config, keys):
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"flexflight serve: {e}", file=sys.stderr)
             return 2
 
-    from server.sim import Simulation
+    from flexflight.server.sim import Simulation
 
     try:
         sim = Simulation(vehicle, rate_hz=args.rate, altitude_m=args.altitude_m, mach=args.mach)

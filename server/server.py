@@ -33,8 +33,8 @@ from typing import Any, Callable
 import numpy as np
 import zenoh
 
-from server import protocol as P
-from server.realtime import DEFAULT_MAX_CATCHUP_S, Pacer, RateMeter, WorkStats, sleep_s
+from flexflight.server import protocol as P
+from flexflight.server.realtime import DEFAULT_MAX_CATCHUP_S, Pacer, RateMeter, WorkStats, sleep_s
 
 QUERY_QUEUE = 32
 REJECTIONS_KEPT = 64  # rejection details kept for events between two loop iterations

@@ -10,11 +10,11 @@ import math
 
 import numpy as np
 
-from server.analysis.trim import TrimResult, trim
-from server.core import envelope as E
-from server.core import eom, flat
-from server.core import state as S
-from server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
+from flexflight.server.analysis.trim import TrimResult, trim
+from flexflight.server.core import envelope as E
+from flexflight.server.core import eom, flat
+from flexflight.server.core import state as S
+from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
 
 
 class Simulation:

@@ -1,7 +1,7 @@
 """Soak test: the real server at 1 kHz for minutes, with a recorder and a scripted client attached.
 
-    python -m server.soak --minutes 10            # the documented long run (docs/reliability.md)
-    python -m server.soak --seconds 60 --json soak.json
+    python -m flexflight.server.soak --minutes 10            # the documented long run (docs/reliability.md)
+    python -m flexflight.server.soak --seconds 60 --json soak.json
 
 Starts, each in its own process and on a free loopback port: `flexflight
 serve` (realtime, --rate), `flexflight record --out` for the whole run,
@@ -119,7 +119,7 @@ class StallProbe:
         self._proc: subprocess.Popen | None = None
 
     def __enter__(self) -> "StallProbe":
-        code = f"from server.soak import stall_probe_child; stall_probe_child(work_s={self.work_s!r}, cpu={self.cpu!r})"
+        code = f"from flexflight.server.soak import stall_probe_child; stall_probe_child(work_s={self.work_s!r}, cpu={self.cpu!r})"
         self._proc = subprocess.Popen([sys.executable, "-c", code],
                                       cwd=SOURCE_ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                                       start_new_session=True)
@@ -209,7 +209,7 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
     """Run the soak for `seconds` (measured part); returns the figures (see `check`)."""
     import psutil
 
-    from clients.client import Client
+    from flexflight.clients.client import Client
 
     py = sys.executable
     work = Path(workdir or tempfile.mkdtemp(prefix="flexflight-soak-"))
@@ -217,7 +217,7 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     prefix, name = f"soak-{uuid.uuid4().hex[:8]}", "soak"
     conn = ["--connect", endpoint, "--prefix", prefix, "--name", name]
-    cli = [py, "-m", "server.cli"]
+    cli = [py, "-m", "flexflight.server.cli"]
     server = _popen([*cli, "serve", "--listen", endpoint, "--prefix", prefix, "--name", name, "--rate", str(rate_hz),
                      *server_args], work / "server.log")
     procs: list[subprocess.Popen] = [server]
@@ -450,7 +450,7 @@ def report(f: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m server.soak", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m flexflight.server.soak", description=__doc__.splitlines()[0])
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--minutes", type=float, help="run length in minutes (the documented run: 10)")
     g.add_argument("--seconds", type=float, help="run length in seconds (CI: 60)")

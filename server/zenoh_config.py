@@ -15,7 +15,7 @@ from typing import Sequence
 
 import zenoh
 
-from server.protocol import DEFAULT_ENDPOINT
+from flexflight.server.protocol import DEFAULT_ENDPOINT
 
 
 class ZenohConfigError(ValueError):

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from server import protocol as P
+from flexflight.server import protocol as P
 
 REPO = Path(__file__).resolve().parents[1]
 READY_TIMEOUT_S = 120.0  # generous: a cold numba cache compiles the kernels first
@@ -66,7 +66,7 @@ class ServerHandle:
 
     @property
     def keys(self):
-        from server.protocol import Keys
+        from flexflight.server.protocol import Keys
 
         return Keys(self.prefix, self.name)
 
@@ -75,7 +75,7 @@ class ServerHandle:
         return ["--connect", self.endpoint, "--prefix", self.prefix, "--name", self.name]
 
     def client(self, **kwargs):
-        from clients.client import Client
+        from flexflight.clients.client import Client
 
         kwargs.setdefault("timeout_s", 10.0)
         return Client(connect=[self.endpoint], prefix=self.prefix, name=self.name, **kwargs)
@@ -91,7 +91,7 @@ class ServerHandle:
 
     def wait_ready(self, timeout_s: float = READY_TIMEOUT_S) -> None:
         """Until the server is alive and its loop answers `info`; raises with its log if it died."""
-        from clients.client import ClientError
+        from flexflight.clients.client import ClientError
 
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -140,7 +140,7 @@ def start_server(
         if command is not None:
             argv = [a.replace("{endpoint}", endpoint) for a in command]
         else:
-            argv = [sys.executable, "-m", "server.cli", "serve", "--prefix", prefix, "--name", name]
+            argv = [sys.executable, "-m", "flexflight.server.cli", "serve", "--prefix", prefix, "--name", name]
             if chosen is None:
                 argv += ["--listen", endpoint]
         argv += list(extra_args)

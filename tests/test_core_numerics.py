@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from server.core import eom, flat
-from server.core import state as S
-from server.core.atmosphere import atmosphere
-from server.sim import Simulation
-from server.vehicle import core_params, load_vehicle
-from server.vehicle.model import frozen_array
-from server.vehicle.synthetic import without_aerodynamics
+from flexflight.server.core import eom, flat
+from flexflight.server.core import state as S
+from flexflight.server.core.atmosphere import atmosphere
+from flexflight.server.sim import Simulation
+from flexflight.server.vehicle import core_params, load_vehicle
+from flexflight.server.vehicle.model import frozen_array
+from flexflight.server.vehicle.synthetic import without_aerodynamics
 
 FT, SLUG = 0.3048, 14.593902937206364
 

@@ -11,8 +11,8 @@ import time
 
 import pytest
 
-from clients import pilot
-from clients import pilot_mapping as PM
+from flexflight.clients import pilot
+from flexflight.clients import pilot_mapping as PM
 from tests.conftest import REPO
 
 pytestmark = pytest.mark.timeout(120)
@@ -65,7 +65,7 @@ def test_station_flies_server_with_injected_axes(server_process, tmp_path):
 
 def test_cli_headless_sigint(server_process, tmp_path):
     srv = server_process(name="pilotcli")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "pilot", *srv.cli_args(), "--headless",
+    proc = subprocess.Popen([sys.executable, "-m", "flexflight.server.cli", "pilot", *srv.cli_args(), "--headless",
                              "--inject", "1=-0.3", "--screenshot", str(tmp_path / "p.png")],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
@@ -86,7 +86,7 @@ def test_cli_headless_sigint(server_process, tmp_path):
 def test_cli_no_server(tmp_path):
     from tests.conftest import free_port
 
-    p = subprocess.run([sys.executable, "-m", "server.cli", "pilot", "--headless", "--connect",
+    p = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "pilot", "--headless", "--connect",
                         f"tcp/127.0.0.1:{free_port()}", "--name", "x", "--timeout", "1"],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "flexflight serve" in p.stderr, p.stderr

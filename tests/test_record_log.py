@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from clients import rerun_log
-from clients.rerun_log import Outline, StateLogger, entity_paths, read_scalars
-from server.vehicle import load_vehicle
+from flexflight.clients import rerun_log
+from flexflight.clients.rerun_log import Outline, StateLogger, entity_paths, read_scalars
+from flexflight.server.vehicle import load_vehicle
 
 N_MODES = 4
 rr.set_strict_mode(True)  # a rejected send_columns raises instead of warning
@@ -167,7 +167,7 @@ KILL_SCRIPT = textwrap.dedent("""
     import sys, time, rerun as rr
     sys.path.insert(0, {root!r})
     from tests.test_record_log import make_state
-    from clients.rerun_log import StateLogger
+    from flexflight.clients.rerun_log import StateLogger
     rec = rr.RecordingStream("flexflight-test", recording_id="killed")
     rec.set_sinks(rr.FileSink(sys.argv[1]))
     logger = StateLogger(rec, flush_period_s=0.05)

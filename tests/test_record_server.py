@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from clients.rerun_log import entity_paths, read_scalars
+from flexflight.clients.rerun_log import entity_paths, read_scalars
 from tests.conftest import REPO, free_port
 
 pytestmark = pytest.mark.timeout(180)
@@ -23,7 +23,7 @@ pytestmark = pytest.mark.timeout(180)
 def start_recorder(srv, out, *extra) -> subprocess.Popen:
     """`flexflight record` in its own process; returns once it is subscribed."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "record", *srv.cli_args(), "--out", str(out), *extra],
+        [sys.executable, "-m", "flexflight.server.cli", "record", *srv.cli_args(), "--out", str(out), *extra],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     line = proc.stdout.readline()
     assert line.startswith("recording "), line + proc.stdout.read()
@@ -160,7 +160,7 @@ def test_streams_to_a_viewer_endpoint(server_process, tmp_path):
             assert viewer.poll() is None and time.monotonic() < deadline, viewer.stdout.read() if viewer.poll() else ""
             time.sleep(0.1)
         rec = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "record", *srv.cli_args(),
+            [sys.executable, "-m", "flexflight.server.cli", "record", *srv.cli_args(),
              "--viewer-url", f"rerun+http://127.0.0.1:{port}/proxy"],
             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
         assert rec.stdout.readline().startswith("recording "), rec.stdout.read()
@@ -195,7 +195,7 @@ def test_no_server_clear_message(tmp_path):
     port = free_port()
     t0 = time.monotonic()
     proc = subprocess.run(
-        [sys.executable, "-m", "server.cli", "record", "--connect", f"tcp/127.0.0.1:{port}", "--prefix", "nobody",
+        [sys.executable, "-m", "flexflight.server.cli", "record", "--connect", f"tcp/127.0.0.1:{port}", "--prefix", "nobody",
          "--name", "nothing", "--timeout", "1", "--out", str(tmp_path / "x.rrd")],
         cwd=REPO, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1

@@ -20,9 +20,9 @@ import time
 import numpy as np
 import pytest
 
-from clients.client import ControlError
-from server import protocol as P
-from server.soak import StallProbes
+from flexflight.clients.client import ControlError
+from flexflight.server import protocol as P
+from flexflight.server.soak import StallProbes
 from tests.conftest import REPO, all_finite, free_port, kill_group
 
 pytestmark = pytest.mark.timeout(180)
@@ -63,7 +63,7 @@ def pilot_process(srv, pilot_id: str, *extra: str) -> subprocess.Popen:
     """`flexflight pilot` headless with a fixed stick, as its own process; returns once it flies."""
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "pilot", *srv.cli_args(), "--headless", "--inject", "1=0.2",
+        [sys.executable, "-m", "flexflight.server.cli", "pilot", *srv.cli_args(), "--headless", "--inject", "1=0.2",
          "--id", pilot_id, *extra],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True, env=env)
     line = proc.stdout.readline()
@@ -223,7 +223,7 @@ def tight_vehicle(tmp_path) -> str:
 
 
 def test_divergence_from_the_vehicle_envelope_freezes_without_nan_anywhere(server_process, tmp_path):
-    from clients.rerun_log import read_scalars
+    from flexflight.clients.rerun_log import read_scalars
 
     srv = server_process("--vehicle", tight_vehicle(tmp_path), name="envelope")
     out = tmp_path / "diverged.rrd"
@@ -232,7 +232,7 @@ def test_divergence_from_the_vehicle_envelope_freezes_without_nan_anywhere(serve
         watch = NoNaNWatch(c.session, srv.keys.base)
         events = c.subscribe_events()
         states = c.subscribe_state()
-        rec = subprocess.Popen([sys.executable, "-m", "server.cli", "record", *srv.cli_args(), "--out", str(out)],
+        rec = subprocess.Popen([sys.executable, "-m", "flexflight.server.cli", "record", *srv.cli_args(), "--out", str(out)],
                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                start_new_session=True)
         try:
@@ -288,11 +288,11 @@ def test_divergence_from_the_vehicle_envelope_freezes_without_nan_anywhere(serve
 def test_non_finite_output_freezes_at_the_last_good_state(tmp_path):
     """The last line of defence, in-process: an output that turns NaN (the kernel keeps
     the state itself finite) diverges naming the field; the last good state is shown."""
-    from clients.client import Client
-    from server.server import SimServer
-    from server.sim import Simulation
-    from server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
-    from server.zenoh_config import server_config
+    from flexflight.clients.client import Client
+    from flexflight.server.server import SimServer
+    from flexflight.server.sim import Simulation
+    from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
+    from flexflight.server.zenoh_config import server_config
 
     sim = Simulation(load_vehicle(DEFAULT_VEHICLE_PATH))
     poison = threading.Event()

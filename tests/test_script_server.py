@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from clients import maneuvers as M
+from flexflight.clients import maneuvers as M
 from tests.conftest import REPO
 
 pytestmark = pytest.mark.timeout(180)
@@ -18,7 +18,7 @@ DOUBLET = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
 
 
 def run_script(srv, maneuver, out, *extra, timeout=120):
-    return subprocess.run([sys.executable, "-m", "server.cli", "script", str(maneuver), *srv.cli_args(),
+    return subprocess.run([sys.executable, "-m", "flexflight.server.cli", "script", str(maneuver), *srv.cli_args(),
                            "--out", str(out), *extra], cwd=REPO, capture_output=True, text=True, timeout=timeout)
 
 
@@ -91,12 +91,12 @@ def test_realtime_maneuver(server_process, tmp_path):
 def test_bad_file_and_no_server(tmp_path):
     f = tmp_path / "bad.yaml"
     f.write_text("segments:\n  - {type: step, channel: elevator, amplitude: 1, duration: 1 s}\n")
-    p = subprocess.run([sys.executable, "-m", "server.cli", "script", str(f)], cwd=REPO, capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "script", str(f)], cwd=REPO, capture_output=True,
                        text=True, timeout=60)
     assert p.returncode == 2 and "explicit unit" in p.stderr
     from tests.conftest import free_port
 
-    p = subprocess.run([sys.executable, "-m", "server.cli", "script", str(DOUBLET), "--connect",
+    p = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "script", str(DOUBLET), "--connect",
                         f"tcp/127.0.0.1:{free_port()}", "--name", "x", "--timeout", "1"],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "flexflight serve" in p.stderr, p.stderr
@@ -114,7 +114,7 @@ def test_sweep_compare_linear_and_bode(server_process, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     print("\n" + proc.stdout)
     assert png.stat().st_size > 10_000
-    from clients import script as S
+    from flexflight.clients import script as S
 
     d = dict(np.load(tmp_path / "sweep.npz"))
     m = M.load(f)
@@ -136,7 +136,7 @@ def test_sigint_keeps_what_was_flown(server_process, tmp_path):
     srv = server_process(name="scriptint")
     f = tmp_path / "long.yaml"
     f.write_text("clock: realtime\nsegments:\n  - {type: step, channel: elevator, amplitude: 0.2 deg, duration: 30 s}\n")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "script", str(f), *srv.cli_args(),
+    proc = subprocess.Popen([sys.executable, "-m", "flexflight.server.cli", "script", str(f), *srv.cli_args(),
                              "--out", str(tmp_path / "long")], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:

@@ -24,9 +24,9 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from clients.client import ClientError, ControlError
-from server import gen_secure_config as G
-from server import protocol as P
+from flexflight.clients.client import ClientError, ControlError
+from flexflight.server import gen_secure_config as G
+from flexflight.server import protocol as P
 from tests.conftest import REPO, free_port, start_server
 
 pytestmark = pytest.mark.timeout(90)
@@ -219,7 +219,7 @@ def test_observer_watches_and_discovers(secure):
         events = obs.subscribe_events()
         pilot.pause(), pilot.resume()  # produce events for the observer
         assert events.wait_for(lambda e: e["kind"] == P.EVENT_RESUMED, timeout_s=5.0)
-    from clients.client import Client
+    from flexflight.clients.client import Client
 
     with Client(connect=[handle.endpoint], prefix=handle.prefix, zenoh_config=str(cfg / "observer.json5"), timeout_s=5.0) as found:
         assert found.keys.name == NAME  # discovery through {prefix}/*/alive
@@ -399,7 +399,7 @@ def test_only_the_pilot_may_announce_a_pilot(tmp_path):
 
 # ---------------------------------------------------------------- refusing to start
 def _serve(*args: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
-    argv = [sys.executable, "-m", "server.cli", "serve", "--listen", f"tcp/127.0.0.1:{free_port()}", *args]
+    argv = [sys.executable, "-m", "flexflight.server.cli", "serve", "--listen", f"tcp/127.0.0.1:{free_port()}", *args]
     return subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=timeout_s, stdin=subprocess.DEVNULL, check=False)
 
 

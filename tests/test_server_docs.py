@@ -3,7 +3,7 @@
 import json
 import re
 
-from server import protocol as P
+from flexflight.server import protocol as P
 from tests.conftest import REPO
 
 DOC = (REPO / "docs" / "protocol.md").read_text()

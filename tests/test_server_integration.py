@@ -12,8 +12,8 @@ import time
 
 import pytest
 
-from clients.client import ControlError
-from server import protocol as P
+from flexflight.clients.client import ControlError
+from flexflight.server import protocol as P
 from tests.conftest import all_finite
 
 pytestmark = pytest.mark.timeout(120)
@@ -229,7 +229,7 @@ def test_two_servers_side_by_side_without_crosstalk(server_process):
     beta = server_process("--connect", alpha.endpoint, name="beta", prefix=prefix)
     with alpha.client() as ca:  # one session sees both servers through alpha
         assert ca.alive_servers(timeout_s=2.0) == ["alpha", "beta"]
-        from clients.client import Client
+        from flexflight.clients.client import Client
 
         with Client(connect=[alpha.endpoint], prefix=prefix, name="beta") as cb:
             sa, sb = ca.subscribe_state(), cb.subscribe_state()
@@ -291,7 +291,7 @@ def test_zenoh_config_file(server_process, tmp_path):
 
 
 def test_discovery_and_clear_error_when_no_server():
-    from clients.client import Client, ServerNotFound
+    from flexflight.clients.client import Client, ServerNotFound
     from tests.conftest import free_port
 
     with pytest.raises(ServerNotFound, match="flexflight serve"):

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from server import protocol as P
+from flexflight.server import protocol as P
 
 SPEC = P.CommandSpec.from_controls([("elevator_rad", "surface"), ("throttle", "throttle")])
 

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from server import protocol as P
-from server.realtime import Pacer, RateMeter, WorkStats
-from server.zenoh_config import ZenohConfigError, client_config, server_config
+from flexflight.server import protocol as P
+from flexflight.server.realtime import Pacer, RateMeter, WorkStats
+from flexflight.server.zenoh_config import ZenohConfigError, client_config, server_config
 
 
 class FakeClock:

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import yaml
 
-from server.cli import main as cli_main
-from server.striptheory import beam
-from server.striptheory.builder import build, build_vehicle
-from server.striptheory.examples import mode, rectangular_wing
-from server.striptheory.surfaces import SourceError
+from flexflight.server.cli import main as cli_main
+from flexflight.server.striptheory import beam
+from flexflight.server.striptheory.builder import build, build_vehicle
+from flexflight.server.striptheory.examples import mode, rectangular_wing
+from flexflight.server.striptheory.surfaces import SourceError
 
 HALF = 5.0
 

@@ -12,9 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from server.striptheory import beam, quadrature
-from server.striptheory.builder import build
-from server.striptheory.examples import mode, rectangular_wing
+from flexflight.server.striptheory import beam, quadrature
+from flexflight.server.striptheory.builder import build
+from flexflight.server.striptheory.examples import mode, rectangular_wing
 
 
 def observed_orders(errors):

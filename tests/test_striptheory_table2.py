@@ -16,10 +16,10 @@ import math
 import numpy as np
 import pytest
 
-from server.striptheory import beam
-from server.striptheory.builder import build
-from server.striptheory.coefficients import N_STATIC_RIGID
-from server.striptheory.examples import mode, rectangular_wing
+from flexflight.server.striptheory import beam
+from flexflight.server.striptheory.builder import build
+from flexflight.server.striptheory.coefficients import N_STATIC_RIGID
+from flexflight.server.striptheory.examples import mode, rectangular_wing
 
 B, C = 10.0, 1.0
 S = B * C

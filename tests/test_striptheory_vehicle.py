@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.analysis.linear import linearize
-from server.analysis.trim import trim
-from server.core import state as S
-from server.striptheory import beam
-from server.striptheory.builder import build, build_vehicle, dump_yaml
-from server.striptheory.surfaces import read_yaml
-from server.vehicle import load_vehicle
+from flexflight.server.analysis.linear import linearize
+from flexflight.server.analysis.trim import trim
+from flexflight.server.core import state as S
+from flexflight.server.striptheory import beam
+from flexflight.server.striptheory.builder import build, build_vehicle, dump_yaml
+from flexflight.server.striptheory.surfaces import read_yaml
+from flexflight.server.vehicle import load_vehicle
 
 REPO = Path(__file__).resolve().parents[1]
 SOURCE = REPO / "vehicles" / "sources" / "straight_wing_elastic.yaml"
@@ -42,7 +42,7 @@ def test_shipped_source_is_what_the_beam_model_writes():
     src, _, modes = beam.source_mapping()
     summary = ", ".join(f"{m.name} {m.omega / (2 * math.pi):.2f} Hz" for m in modes)
     expected = beam.SOURCE_HEADER.format(modes=summary) + "\n" + dump_yaml(src)
-    assert SOURCE.read_text(encoding="utf-8") == expected, "rerun python -m server.striptheory.beam -o " + str(SOURCE)
+    assert SOURCE.read_text(encoding="utf-8") == expected, "rerun python -m flexflight.server.striptheory.beam -o " + str(SOURCE)
 
 
 def test_shipped_vehicle_is_what_the_builder_writes():
@@ -146,7 +146,7 @@ def test_rigid_limit_matches_rigid_build(tmp_path, vehicle):
 
 
 def test_flies_in_the_simulation(vehicle):
-    from server.sim import Simulation
+    from flexflight.server.sim import Simulation
 
     sim = Simulation(vehicle, rate_hz=500.0, altitude_m=ALTITUDE, mach=0.1)
     v0 = sim.snapshot()["airspeed_mps"]

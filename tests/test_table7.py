@@ -12,11 +12,11 @@ import sys
 import numpy as np
 import pytest
 
-from server.analysis import reduce as R
-from server.analysis.linear import linearize, longitudinal
-from server.analysis.table7 import PAPER, compute_table7, paper_roots
-from server.analysis.trim import TrimError, trim
-from server.vehicle import load_vehicle
+from flexflight.server.analysis import reduce as R
+from flexflight.server.analysis.linear import linearize, longitudinal
+from flexflight.server.analysis.table7 import PAPER, compute_table7, paper_roots
+from flexflight.server.analysis.trim import TrimError, trim
+from flexflight.server.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +140,7 @@ def test_linear_model_exports_named_statespace():
 
 def test_analyze_command_writes_json_and_figures(tmp_path):
     out = tmp_path / "t7.json"
-    run = subprocess.run([sys.executable, "-m", "server.cli", "analyze", "--json", str(out), "--plots", str(tmp_path)],
+    run = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "analyze", "--json", str(out), "--plots", str(tmp_path)],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     assert "C2 residualized" in run.stdout and "paper" in run.stdout

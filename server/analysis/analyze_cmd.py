@@ -7,8 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from server.analysis.trim import TrimError
-from server.vehicle import DEFAULT_VEHICLE_PATH, VehicleError
+from flexflight.server.analysis.trim import TrimError
+from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, VehicleError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from server.analysis import table7
+    from flexflight.server.analysis import table7
 
     try:
         table = table7.compute_table7(args.vehicle)
@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(table7.to_json(table), indent=2) + "\n")
         print(f"\nwrote {args.json}")
     if args.plots:
-        from server.analysis.plots import write_figures
+        from flexflight.server.analysis.plots import write_figures
 
         for path in write_figures(table, args.plots):
             print(f"wrote {path}")

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.analysis.trim import TrimResult
-from server.core import eom
-from server.core import state as S
-from server.vehicle import Vehicle, core_params
+from flexflight.server.analysis.trim import TrimResult
+from flexflight.server.core import eom
+from flexflight.server.core import state as S
+from flexflight.server.vehicle import Vehicle, core_params
 
 # The longitudinal states of Table 7's models (altitude and range left out,
 # as in the paper's 4 + 2N order: density gradient neglected).

@@ -10,7 +10,7 @@ matplotlib.use("Agg")  # headless: files only
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from server.analysis.reduce import ZPK  # noqa: E402
+from flexflight.server.analysis.reduce import ZPK  # noqa: E402
 
 FIGURES = {"C2": "fig6_C2_frequency_response.png", "C3": "fig7_C3_frequency_response.png"}
 STYLES = {"rigid": ("k", "-"), "full": ("C0", "-"), "residualized": ("C2", "--"), "truncated": ("C3", ":")}

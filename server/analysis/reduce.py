@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from server.analysis.linear import LinearModel
+from flexflight.server.analysis.linear import LinearModel
 
 
 @dataclass(frozen=True)

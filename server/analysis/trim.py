@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from server.core import eom
-from server.core import state as S
-from server.core.atmosphere import atmosphere
-from server.vehicle import Vehicle, core_params
+from flexflight.server.core import eom
+from flexflight.server.core import state as S
+from flexflight.server.core.atmosphere import atmosphere
+from flexflight.server.vehicle import Vehicle, core_params
 
 
 class TrimError(ValueError):

@@ -6,7 +6,7 @@ the first layer is extrapolated (down to -5 km), above 86 km the top is held.
 
 import math
 
-from server.core.jit import kernel
+from flexflight.server.core.jit import kernel
 
 G0 = 9.80665  # m/s^2, standard gravity
 R_AIR = 287.05287  # J/(kg K), specific gas constant of the 1976 standard

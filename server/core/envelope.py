@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from server.core import state as S
-from server.core.jit import kernel
+from flexflight.server.core import state as S
+from flexflight.server.core.jit import kernel
 
 ENV_AIRSPEED_MIN, ENV_AIRSPEED_MAX = 0, 1
 ENV_ALTITUDE_MIN, ENV_ALTITUDE_MAX = 2, 3

@@ -12,10 +12,10 @@ import math
 
 import numpy as np
 
-from server.core import params as P
-from server.core import state as S
-from server.core.atmosphere import RHO0, atmosphere
-from server.core.jit import dot_kernel, kernel
+from flexflight.server.core import params as P
+from flexflight.server.core import state as S
+from flexflight.server.core.atmosphere import RHO0, atmosphere
+from flexflight.server.core.jit import dot_kernel, kernel
 
 
 @kernel

@@ -12,12 +12,12 @@ flattened in declaration order].
 
 import numpy as np
 
-from server.core import params as P
-from server.core import state as S
-from server.core.jit import kernel
-from server.core.eom import N_WORK_ROWS, scratch_width
-from server.core.envelope import violation
-from server.core.rk4 import Workspace, actuate, rk4_step, rk4_steps
+from flexflight.server.core import params as P
+from flexflight.server.core import state as S
+from flexflight.server.core.jit import kernel
+from flexflight.server.core.eom import N_WORK_ROWS, scratch_width
+from flexflight.server.core.envelope import violation
+from flexflight.server.core.rk4 import Workspace, actuate, rk4_step, rk4_steps
 
 HEADER = 2
 

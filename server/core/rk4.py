@@ -9,9 +9,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from server.core.eom import derivatives, scratch
-from server.core.state import n_states
-from server.core.jit import kernel
+from flexflight.server.core.eom import derivatives, scratch
+from flexflight.server.core.state import n_states
+from flexflight.server.core.jit import kernel
 
 
 class Workspace(NamedTuple):

@@ -3,12 +3,12 @@
 From lifting-surface stations, a mass distribution and mode shapes to a
 `flexflight-vehicle/1` file: see docs/striptheory.md.
 
-    from server.striptheory import build_vehicle
+    from flexflight.server.striptheory import build_vehicle
     result, vehicle = build_vehicle("vehicles/sources/straight_wing_elastic.yaml",
                                     "vehicles/straight_wing_elastic.yaml")
 """
 
-from server.striptheory.builder import Build, build, build_vehicle
-from server.striptheory.surfaces import FORMAT, Source, SourceError, load_source
+from flexflight.server.striptheory.builder import Build, build, build_vehicle
+from flexflight.server.striptheory.surfaces import FORMAT, Source, SourceError, load_source
 
 __all__ = ["FORMAT", "Build", "Source", "SourceError", "build", "build_vehicle", "load_source"]

@@ -21,7 +21,7 @@
    M-orthogonal to the rigid ones: the mean-axes conditions of Eq. (19)
    hold by construction (to discretisation accuracy in the builder's check).
 
-`python -m server.striptheory.beam -o vehicles/sources/straight_wing_elastic.yaml`
+`python -m flexflight.server.striptheory.beam -o vehicles/sources/straight_wing_elastic.yaml`
 regenerates the shipped source of the straight-wing elastic airplane from
 `DESIGN` below.
 """
@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from server.striptheory import quadrature
+from flexflight.server.striptheory import quadrature
 
 FREE_FREE_BETA_L = (4.730040744862704, 7.853204624095838, 10.995607838001671, 14.137165491257464)
 CANTILEVER_BETA_L = (1.8751040687119611, 4.694091132974175, 7.854757438237613, 10.995540734875467)
@@ -387,8 +387,8 @@ def source_mapping(design: dict = DESIGN) -> tuple[dict, AirplaneFE, list[FEMode
 
 SOURCE_HEADER = """\
 # GENERATED FILE -- strip-theory source of the straight-wing elastic airplane.
-# Written by `python -m server.striptheory.beam -o vehicles/sources/straight_wing_elastic.yaml`
-# from server.striptheory.beam.DESIGN; build the vehicle with
+# Written by `python -m flexflight.server.striptheory.beam -o vehicles/sources/straight_wing_elastic.yaml`
+# from flexflight.server.striptheory.beam.DESIGN; build the vehicle with
 #   flexflight build-vehicle vehicles/sources/straight_wing_elastic.yaml -o vehicles/straight_wing_elastic.yaml
 # Section lift slopes are 2D values reduced by the lifting-line factor 1/(1 + a0/(pi AR e)):
 # strip theory alone has no finite-span loss.  The fin's mass is part of the fuselage lump.
@@ -397,9 +397,9 @@ SOURCE_HEADER = """\
 
 
 def main(argv: list[str] | None = None) -> int:
-    from server.striptheory.builder import dump_yaml
+    from flexflight.server.striptheory.builder import dump_yaml
 
-    parser = argparse.ArgumentParser(prog="python -m server.striptheory.beam", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m flexflight.server.striptheory.beam", description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", type=Path, required=True)
     args = parser.parse_args(argv)
     src, _, modes = source_mapping()

@@ -20,9 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from server.striptheory.builder import build_vehicle
-    from server.striptheory.surfaces import SourceError
-    from server.vehicle.loader import VehicleError
+    from flexflight.server.striptheory.builder import build_vehicle
+    from flexflight.server.striptheory.surfaces import SourceError
+    from flexflight.server.vehicle.loader import VehicleError
 
     try:
         if args.check:
@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
             return 0
         output = args.output
         if output is None:
-            from server.striptheory.surfaces import load_source
+            from flexflight.server.striptheory.surfaces import load_source
 
             output = args.source.resolve().parent.parent / f"{load_source(args.source).name}.yaml"
         result, vehicle = build_vehicle(args.source, output)

@@ -37,12 +37,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from server.core.atmosphere import G0, atmosphere
-from server.striptheory import coefficients as C
-from server.striptheory import massprops, quadrature
-from server.striptheory.surfaces import Source, SourceError, load_source
-from server.vehicle.loader import FORMAT as VEHICLE_FORMAT
-from server.vehicle.loader import VehicleError, load_vehicle
+from flexflight.server.core.atmosphere import G0, atmosphere
+from flexflight.server.striptheory import coefficients as C
+from flexflight.server.striptheory import massprops, quadrature
+from flexflight.server.striptheory.surfaces import Source, SourceError, load_source
+from flexflight.server.vehicle.loader import FORMAT as VEHICLE_FORMAT
+from flexflight.server.vehicle.loader import VehicleError, load_vehicle
 
 DIGITS = 7  # significant digits written
 

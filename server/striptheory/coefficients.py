@@ -67,8 +67,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.striptheory import quadrature
-from server.striptheory.surfaces import Source, Surface
+from flexflight.server.striptheory import quadrature
+from flexflight.server.striptheory.surfaces import Source, Surface
 
 N_STATIC_RIGID = 3  # const, alpha, beta
 N_RATE_RIGID = 5  # alpha_dot, beta_dot, p, q, r

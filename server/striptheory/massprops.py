@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.striptheory.coefficients import Strips
-from server.striptheory.surfaces import Source, SourceError
+from flexflight.server.striptheory.coefficients import Strips
+from flexflight.server.striptheory.surfaces import Source, SourceError
 
 AXES = ("x", "y", "z")
 

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from server.vehicle import units
-from server.vehicle.keyed import KeyedError, KeyedSection
+from flexflight.server.vehicle import units
+from flexflight.server.vehicle.keyed import KeyedError, KeyedSection
 
 FORMAT = "flexflight-strip-source/1"
 

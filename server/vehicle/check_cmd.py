@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from server.vehicle.loader import VehicleError, available_variants, load_vehicle
+from flexflight.server.vehicle.loader import VehicleError, available_variants, load_vehicle
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
             vehicle = load_vehicle(args.file, variant=variant, frequency_scale=args.frequency_scale)
             print(vehicle.summary())
             if args.trim:
-                from server.analysis.trim import TrimError, trim
+                from flexflight.server.analysis.trim import TrimError, trim
 
                 try:
                     t = trim(vehicle)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from server.vehicle import units
+from flexflight.server.vehicle import units
 
 
 class KeyedError(ValueError):

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from server.core.atmosphere import G0
-from server.core.params import ROW_NAMES_RIGID
-from server.vehicle import units
-from server.vehicle.keyed import KeyedError, KeyedSection, shape_text
-from server.vehicle.model import (
+from flexflight.server.core.atmosphere import G0
+from flexflight.server.core.params import ROW_NAMES_RIGID
+from flexflight.server.vehicle import units
+from flexflight.server.vehicle.keyed import KeyedError, KeyedSection, shape_text
+from flexflight.server.vehicle.model import (
     RATE_TERMS_RIGID,
     STATIC_TERMS_RIGID,
     Control,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from server.core.params import N_RIGID_ROWS, ROW_NAMES_RIGID
+from flexflight.server.core.params import N_RIGID_ROWS, ROW_NAMES_RIGID
 
 STATIC_TERMS_RIGID = ("const", "alpha", "beta")
 RATE_TERMS_RIGID = ("alpha_dot", "beta_dot", "p", "q", "r")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.core import envelope as E
-from server.core import params as P
-from server.vehicle.model import Vehicle
+from flexflight.server.core import envelope as E
+from flexflight.server.core import params as P
+from flexflight.server.vehicle.model import Vehicle
 
 
 def core_params(vehicle: Vehicle, gravity: float = 9.80665) -> P.CoreParams:

@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from server.vehicle.model import Vehicle, frozen_array
+from flexflight.server.vehicle.model import Vehicle, frozen_array
 
 
 def with_modes(base: Vehicle, n_modes: int, seed: int = 0) -> Vehicle:
