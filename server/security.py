@@ -19,7 +19,9 @@ P = {prefix}/{name}:
     observer  subscribe P/state, P/diag, P/event; query P/info; see the
               server's liveliness token P/alive (query, subscribe, and the
               discovery query {prefix}/*/alive)
-    pilot     everything an observer may, plus put P/cmd, query the
+    pilot     everything an observer may, plus put P/cmd (with session.put
+              or a declared publisher, which needs to see the server's
+              P/cmd subscriber declaration: egress), query the
               concrete control keys P/ctl/<control>, declare a liveliness
               token P/pilot/<id>
 
@@ -110,6 +112,9 @@ def pilot_rules(keys: P.Keys) -> list[dict[str, Any]]:
     controls = [keys.ctl(c) for c in P.CONTROLS]
     return [
         _rule("pilot-command", ["put"], "ingress", [keys.cmd]),
+        # A declared publisher sends only once it knows a matching subscriber: the server's
+        # declaration of its P/cmd subscriber must flow out to the pilot (zenoh's write filter).
+        _rule("pilot-command-match", ["declare_subscriber"], "egress", [keys.cmd]),
         _rule("pilot-control-query", ["query"], "ingress", controls),
         _rule("pilot-control-reply", ["reply"], "egress", controls),
         _rule("pilot-presence", ["liveliness_token"], "ingress", [keys.pilot_any]),

@@ -102,12 +102,16 @@ def count_commands(watch: Watch, pilot, attack) -> tuple[int, int]:
 
 
 def commands_from_session(watch: Watch, pilot, handle, session_args: tuple, ids: list[int],
-                          settle_s: float = 0.0) -> tuple[int, int]:
-    """count_commands for `ids` put to P/cmd from a fresh raw_session(handle.endpoint, *session_args)."""
+                          settle_s: float = 0.0, how: str = "put") -> tuple[int, int]:
+    """count_commands for `ids` sent to P/cmd from a fresh raw_session(handle.endpoint, *session_args).
+
+    how: "put" (session.put each) or "publisher" (one declared publisher, z_pub's way).
+    """
     session = raw_session(handle.endpoint, *session_args)
+    send = put_commands if how == "put" else lambda *a: publish_commands(*a, match_timeout_s=0.5)
     try:
         time.sleep(settle_s)
-        return count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, ids))
+        return count_commands(watch, pilot, lambda: send(session, handle.keys.cmd, ids))
     finally:
         session.close()
 
@@ -122,6 +126,22 @@ def put_commands(session, key: str, ids: list[int]) -> None:
     for cmd_id in ids:
         session.put(key, P.command_payload({P.THROTTLE: 0.55}, cmd_id))
         time.sleep(0.002)
+
+
+def publish_commands(session, key: str, ids: list[int], match_timeout_s: float = 2.0) -> bool:
+    """As zenoh's z_pub does: one declared publisher, put repeatedly. Returns whether it matched."""
+    publisher = session.declare_publisher(key)
+    try:
+        deadline = time.monotonic() + match_timeout_s
+        while not publisher.matching_status.matching and time.monotonic() < deadline:
+            time.sleep(0.02)
+        matched = publisher.matching_status.matching
+        for cmd_id in ids:
+            publisher.put(P.command_payload({P.THROTTLE: 0.55}, cmd_id))
+            time.sleep(0.002)
+        return matched
+    finally:
+        publisher.undeclare()
 
 
 def wait_ready(handle, config: Path, timeout_s: float = 120.0) -> None:
@@ -209,6 +229,28 @@ def test_pilot_controls_and_announces_itself(secure):
     token.undeclare()
 
 
+def test_pilot_commands_through_a_declared_publisher_and_put(secure):
+    """A plain zenoh client with the pilot's credentials: a publisher (z_pub's way), then session.put."""
+    handle, cfg, pilot, watch = secure
+    session = raw_session(handle.endpoint, "client", *creds(cfg, "pilot"))
+    try:
+        ids, matched = fresh_ids(), []
+        published = count_commands(watch, pilot, lambda: matched.append(publish_commands(session, handle.keys.cmd, ids)))
+        later = fresh_ids()
+        put = count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, later))
+    finally:
+        session.close()
+    assert matched == [True], "the pilot's publisher never saw the server's subscriber"
+    assert published == (N_ATTACK, N_ATTACK), f"publisher: {published[1]} of {N_ATTACK} applied"
+    assert put == (N_ATTACK, N_ATTACK), f"put after the publisher: {put[1]} of {N_ATTACK} applied"
+
+
+def fresh_ids(n: int = N_ATTACK) -> list[int]:
+    """Increasing ids above every earlier command's (so the server applies them, not drops them as stale)."""
+    base = time.time_ns() // 1000
+    return list(range(base, base + n))
+
+
 # ---------------------------------------------------------------- observers
 def test_observer_watches_and_discovers(secure):
     handle, cfg, pilot, _ = secure
@@ -238,18 +280,29 @@ def test_observer_commands_and_controls_apply_nothing(secure):
     assert watch.states.get(5.0)["status"] == P.STATUS_RUNNING  # pause/step/reset never reached the server
 
 
+def test_observer_publisher_applies_nothing(secure):
+    """The observer's credentials with z_pub's declared publisher: no match, nothing applied."""
+    handle, cfg, pilot, watch = secure
+    ids = attack_ids()
+    received, accepted = commands_from_session(watch, pilot, handle, ("client", *creds(cfg, "observer")), ids, how="publisher")
+    assert (received, accepted) == (0, 0), f"observer publisher: {accepted} of {N_ATTACK} applied"
+    assert watch.seen(ids) == 0
+
+
 # ---------------------------------------------------------------- strangers
-def test_anonymous_peers_apply_nothing(secure):
+@pytest.mark.parametrize("how", ["put", "publisher"])
+def test_anonymous_peers_apply_nothing(secure, how):
     handle, _, pilot, watch = secure
     with pytest.raises(zenoh.ZError):
         raw_session(handle.endpoint, mode="client").close()  # a client session is refused outright
     ids = attack_ids()
-    received, accepted = commands_from_session(watch, pilot, handle, ("peer",), ids)  # a peer opens, but alone
+    received, accepted = commands_from_session(watch, pilot, handle, ("peer",), ids, how=how)  # a peer opens, but alone
     assert (received, accepted) == (0, 0), f"anonymous peer: {accepted} of {N_ATTACK} applied"
     assert watch.seen(ids) == 0
 
 
-def test_wrong_password_applies_nothing(secure):
+@pytest.mark.parametrize("how", ["put", "publisher"])
+def test_wrong_password_applies_nothing(secure, how):
     handle, cfg, pilot, watch = secure
     user, password = creds(cfg, "pilot")
     wrong = password[:-1] + ("A" if password[-1] != "A" else "B")
@@ -258,7 +311,7 @@ def test_wrong_password_applies_nothing(secure):
     with pytest.raises(zenoh.ZError):
         raw_session(handle.endpoint, "client", "intruder", password).close()  # the right password, unknown user
     ids = attack_ids()
-    received, accepted = commands_from_session(watch, pilot, handle, ("peer", user, wrong), ids)
+    received, accepted = commands_from_session(watch, pilot, handle, ("peer", user, wrong), ids, how=how)
     assert (received, accepted) == (0, 0), f"wrong password: {accepted} of {N_ATTACK} applied"
     assert watch.seen(ids) == 0
 
@@ -322,9 +375,11 @@ def test_same_attacks_land_without_secure(server_process, tmp_path):
         ids = attack_ids()
         # a peer needs a moment to learn the server's subscriber
         anonymous = commands_from_session(watch, pilot, handle, ("peer",), ids, settle_s=0.5)
+        published = commands_from_session(watch, pilot, handle, ("peer",), attack_ids(), settle_s=0.5, how="publisher")
         wild = attack_ids()
         wildcard = count_commands(watch, pilot, lambda: put_commands(pilot.session, f"{handle.keys.base}/*", wild))
     assert anonymous == (N_ATTACK, N_ATTACK)
+    assert published == (N_ATTACK, N_ATTACK)
     assert wildcard[0] == N_ATTACK  # all received (ids are older than the pilot's: stale, not applied)
     assert watch.forged == N_ATTACK  # and P/* also put them on P/state: forged states for every observer
 
