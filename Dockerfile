@@ -3,6 +3,7 @@
 #   docker build -t flexflight .
 #   docker run --rm -p 7447:7447 flexflight
 #   flexflight record --connect tcp/127.0.0.1:7447      # from the host
+#   docker run --rm -p 7447:7447 flexflight flexflight router --listen tcp/0.0.0.0:7447   # a zenoh router (docs/router.md)
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \

@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
+    "router": ("flexflight.server.router_cmd", "run a zenoh router so servers and clients on other hosts meet"),
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 

@@ -1,0 +1,117 @@
+"""`flexflight router`: a zenoh router where servers and clients on other hosts meet.
+
+    flexflight router --listen tcp/0.0.0.0:7447                      # host R
+    flexflight serve  --connect tcp/R:7447                            # host S
+    flexflight pilot  --connect tcp/R:7447                            # host P
+    flexflight router --secure --zenoh-config secure/router.json5     # authenticated + ACL
+
+This is zenoh's own router (a session in `mode: "router"`), nothing of ours
+on the data path: it routes samples, queries and liveliness tokens between
+the sessions connected to it, and with `--secure` it is where the access
+control is enforced for every session that connects to it.  The flag rules
+are the server's: `--listen` (default tcp/127.0.0.1:7447) and `--connect`
+(other routers) override a `--zenoh-config` file's endpoints; multicast
+scouting is off unless the file turns it on; `--secure` refuses to start
+without user/password authentication and an ACL denying by default.
+
+Stops cleanly on Ctrl-C or SIGTERM.  Exit status: 0 after a clean stop, 2 on
+bad arguments or a zenoh set-up error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+import time
+
+from flexflight.server import protocol as P
+
+ROUTER_MODE = "router"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
+    )
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="another router to connect to, repeatable")
+    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
+    parser.add_argument(
+        "--secure",
+        action="store_true",
+        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
+        "with default deny (`flexflight gen-secure-config --router ENDPOINT` writes one)",
+    )
+    parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
+
+
+def router_config(listen=None, connect=None, config_file=None):
+    """zenoh's router mode with our defaults (loopback listen, no multicast)."""
+    from flexflight.server.zenoh_config import build_config
+
+    config = build_config(
+        mode=ROUTER_MODE, listen=listen, connect=connect, config_file=config_file, default_listen=[P.DEFAULT_ENDPOINT]
+    )
+    mode = json.loads(config.get_json("mode"))
+    if mode != ROUTER_MODE:
+        from flexflight.server.zenoh_config import ZenohConfigError
+
+        raise ZenohConfigError(f"{config_file} sets mode {mode!r}; a router needs mode \"router\" (or no mode)")
+    return config
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.duration is not None and not args.duration > 0:
+        print("flexflight router: --duration must be positive", file=sys.stderr)
+        return 2
+    import zenoh
+
+    from flexflight.server.zenoh_config import ZenohConfigError
+
+    try:
+        config = router_config(args.listen, args.connect, args.zenoh_config)
+    except ZenohConfigError as e:
+        print(f"flexflight router: {e}", file=sys.stderr)
+        return 2
+    if args.secure:
+        from flexflight.server.security import SecurityConfigError, require_secure
+
+        try:
+            for warning in require_secure(config, args.zenoh_config):
+                print(f"flexflight router: warning: {warning}", file=sys.stderr)
+        except SecurityConfigError as e:
+            print(f"flexflight router: {e}", file=sys.stderr)
+            return 2
+
+    stop = threading.Event()
+    reason: list[str] = []
+
+    def on_signal(signum, frame):
+        reason.append(signal.Signals(signum).name)
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        try:
+            session = zenoh.open(config)
+        except zenoh.ZError as e:
+            print(f"flexflight router: cannot open zenoh session: {e}", file=sys.stderr)
+            return 2
+        try:
+            listen = ", ".join(json.loads(config.get_json("listen/endpoints")))
+            print(f"flexflight router: ready (zid {session.zid()}, listen {listen})", file=sys.stderr, flush=True)
+            deadline = None if args.duration is None else time.monotonic() + args.duration
+            while not stop.is_set():
+                if deadline is not None and time.monotonic() >= deadline:
+                    reason.append(f"--duration {args.duration:g} s elapsed")
+                    break
+                stop.wait(0.2)
+        finally:
+            session.close()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print(f"flexflight router: stopped ({reason[0] if reason else 'done'})", file=sys.stderr, flush=True)
+    return 0
