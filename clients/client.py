@@ -25,6 +25,30 @@ import zenoh
 from flexflight.server import protocol as P
 from flexflight.server.zenoh_config import client_config
 
+
+def configured_endpoints(config: zenoh.Config) -> list[str]:
+    """The endpoints a client configuration connects to (from flags or its --zenoh-config file)."""
+    value = json.loads(config.get_json("connect/endpoints"))
+    if isinstance(value, dict):  # per-mode form {"client": [...], ...}
+        value = value.get("client") or [e for v in value.values() for e in (v or [])]
+    return [str(e) for e in (value or [])]
+
+
+def endpoint_listens(endpoint: str, timeout_s: float = 0.5) -> bool:
+    """Whether a TCP connection to a tcp/ or tls/ endpoint's host:port succeeds (other transports: unknown, False)."""
+    import socket
+
+    proto, _, address = endpoint.partition("/")
+    address = address.split("#")[0].split("?")[0]
+    host, _, port = address.rpartition(":")
+    if proto not in ("tcp", "tls") or not port.isdigit():
+        return False
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            return True
+    except OSError:
+        return False
+
 DEFAULT_TIMEOUT_S = 5.0
 CLIENT_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # same lane as the server's state: keeps cmd/step order
 
@@ -140,8 +164,10 @@ class Client:
         self.connect = list(connect) if connect else None
         self.timeout_s = timeout_s
         self.prefix = P.check_key_chunks(prefix, "prefix")
-        self.session = self._open(client_config(connect=self.connect, config_file=zenoh_config, lease_ms=lease_ms),
-                                  timeout_s)
+        self.zenoh_config = zenoh_config
+        config = client_config(connect=self.connect, config_file=zenoh_config, lease_ms=lease_ms)
+        self.endpoints = configured_endpoints(config) or [P.DEFAULT_ENDPOINT]
+        self.session = self._open(config, timeout_s)
         self._streams: list[Stream] = []
         self._id_lock = threading.Lock()
         self._last_id = 0
@@ -161,14 +187,24 @@ class Client:
                 return zenoh.open(config)
             except zenoh.ZError as e:
                 if time.monotonic() >= deadline:
-                    raise ServerNotFound(
-                        f"cannot connect to {self._where()} within {timeout_s:g} s ({str(e).split(' at ')[0]}): "
-                        "is `flexflight serve` running there? check --connect"
-                    ) from None
+                    raise ServerNotFound(self._open_failed_message(timeout_s, str(e).split(" at ")[0])) from None
             time.sleep(0.1)
 
+    def _open_failed_message(self, timeout_s: float, zenoh_error: str) -> str:
+        """Nothing listening and a refused session look alike to zenoh.open: a plain TCP probe tells them apart."""
+        listening = [e for e in self.endpoints if endpoint_listens(e)]
+        if listening:
+            return (f"{', '.join(listening)} accepts connections but refused the zenoh session within {timeout_s:g} s "
+                    f"({zenoh_error}): authentication refused? check the credentials/certificates in "
+                    f"{self._config_hint()}")
+        return (f"nothing listens at {self._where()} (tried {timeout_s:g} s): is `flexflight serve` running there? "
+                f"check {self._config_hint()}")
+
+    def _config_hint(self) -> str:
+        return f"--zenoh-config {self.zenoh_config}" if self.zenoh_config and not self.connect else "--connect"
+
     def _where(self) -> str:
-        return ", ".join(self.connect or [P.DEFAULT_ENDPOINT])
+        return ", ".join(self.endpoints)
 
     def alive_servers(self, timeout_s: float = 1.0) -> list[str]:
         """Names of the servers whose liveliness token is up under the prefix."""
@@ -192,8 +228,9 @@ class Client:
 
     def _not_found_message(self, what: str, timeout_s: float) -> str:
         return (
-            f"no flexflight server {what} answered via {self._where()} within {timeout_s:g} s: "
-            "is `flexflight serve` running there? check --connect, --prefix and --name"
+            f"connected to {self._where()}, but no flexflight server {what} is visible there within {timeout_s:g} s: "
+            f"none is running behind it, or access control or the key hides it (check --prefix, --name and "
+            f"{self._config_hint()})"
         )
 
     def wait_for_server(self, timeout_s: float | None = None) -> None:
@@ -293,7 +330,21 @@ class Client:
             if not body.get("ok", False):
                 raise ControlError(f"{key}: {body.get('error', 'failed')}", body)
             return body
-        raise ControlError(f"no reply from {key} within {timeout_s:g} s: {self._not_found_message(self.keys.base, timeout_s)}")
+        raise ControlError(self._no_reply_message(key, timeout_s))
+
+    def _no_reply_message(self, key: str, timeout_s: float) -> str:
+        """Why a query got no reply: the server gone, or alive but access control dropped this query."""
+        if key != self.keys.info and self.is_alive(min(1.0, timeout_s)):
+            try:
+                self.query(self.keys.info, None, min(2.0, timeout_s))
+            except ControlError:
+                pass
+            else:
+                return (f"{key}: no reply within {timeout_s:g} s although server {self.keys.base} is up and answers "
+                        f"{self.keys.info} via {self._where()}: access control refuses this client's {key} "
+                        f"(an observer may only watch; use a pilot's configuration), or the server is stuck")
+        return f"no reply from {key} within {timeout_s:g} s: {self._not_found_message(self.keys.base, timeout_s)}"
+
 
     def control(self, control: str, payload: dict[str, Any] | None = None, timeout_s: float | None = None) -> dict[str, Any]:
         return self.query(self.keys.ctl(control), payload, timeout_s)

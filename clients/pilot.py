@@ -22,7 +22,6 @@ import collections
 import math
 import os
 import re
-import signal
 import socket
 import sys
 import time
@@ -286,45 +285,32 @@ def run(args) -> int:
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    from flexflight.clients.client import ClientError
-    from flexflight.clients.connection import client_from_args
+    from flexflight.clients.runner import UsageError, output_path, run_client
 
-    try:
-        mapping = mapping_from_args(args)
-        inject = parse_inject(args.inject)
-    except PM.MappingError as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 2
-    try:
-        client = client_from_args(args)
-    except ClientError as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 1
-    stop = {"sig": None}
+    plan = {}
 
-    def on_signal(signum, frame):
-        stop["sig"] = signal.Signals(signum).name
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    station = None
-    try:
-        station = PilotStation(client, mapping, pilot_id=args.pilot_id or default_pilot_id(), rate_hz=args.rate,
-                               joystick_index=args.joystick, keyboard_only=args.keyboard, inject=inject)
-        print(f"flexflight pilot: flying {client.keys.base} with {station.source}, {args.rate:g} Hz commands, "
-              f"token {client.keys.pilot(station.pilot_id)}", flush=True)
-        station.run(args.duration, stop=lambda: stop["sig"] is not None)
+    def before() -> None:
+        try:
+            plan["mapping"], plan["inject"] = mapping_from_args(args), parse_inject(args.inject)
+        except PM.MappingError as e:
+            raise UsageError(e) from None
         if args.screenshot:
-            station.screenshot(args.screenshot)
-        print(f"flexflight pilot: stopped ({stop['sig'] or 'quit' if station.quit else stop['sig'] or 'duration'}), "
-              f"{station.commands_sent} commands sent, last echo "
-              f"{station.health.echo_ms if station.health.echo_ms is not None else float('nan'):.1f} ms", flush=True)
-        return 0
-    except (ClientError, TimeoutError) as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 1
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        if station is not None:
+            output_path(args.screenshot, "screenshot")
+
+    def body(client, stop) -> int:
+        station = PilotStation(client, plan["mapping"], pilot_id=args.pilot_id or default_pilot_id(), rate_hz=args.rate,
+                               joystick_index=args.joystick, keyboard_only=args.keyboard, inject=plan["inject"])
+        try:
+            print(f"flexflight pilot: flying {client.keys.base} with {station.source}, {args.rate:g} Hz commands, "
+                  f"token {client.keys.pilot(station.pilot_id)}", flush=True)
+            station.run(args.duration, stop=lambda: bool(stop))
+            if args.screenshot:
+                station.screenshot(args.screenshot)
+            why = stop.reason or ("quit" if station.quit else "duration")
+            print(f"flexflight pilot: stopped ({why}), {station.commands_sent} commands sent, last echo "
+                  f"{station.health.echo_ms if station.health.echo_ms is not None else float('nan'):.1f} ms", flush=True)
+            return 0
+        finally:
             station.close()
-        client.close()
+
+    return run_client("pilot", args, body, before=before)

@@ -32,7 +32,6 @@ import collections
 import contextlib
 import gc
 import os
-import signal
 import sys
 import threading
 import time
@@ -291,56 +290,34 @@ def _close_timeout(args) -> float:
     return 0.5
 
 
-class _Stop:
-    """SIGINT/SIGTERM set a flag; the loop then flushes and closes the file."""
-
-    def __init__(self):
-        self.reason: str | None = None
-        self._old = {}
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handler)
-
-    def _handler(self, signum, frame):
-        self.reason = signal.Signals(signum).name
-
-    def restore(self):
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-
-
 def run(args) -> int:
+    from flexflight.clients.runner import UsageError, guard, output_path, run_client
+
     if args.repair:
-        if not args.out:
-            print("flexflight record: --repair needs --out FIXED.rrd", file=sys.stderr)
-            return 2
-        how = rerun_log.repair(args.repair, args.out)
-        print(f"repaired {args.repair} -> {args.out} ({how}); footer written")
-        return 0
-    if not (args.out or args.spawn or args.viewer_url):
-        print("flexflight record: give --out FILE.rrd, --spawn or --viewer-url", file=sys.stderr)
-        return 2
+        def repair() -> int:
+            if not args.out:
+                raise UsageError("--repair needs --out FIXED.rrd")
+            if not os.path.isfile(args.repair):
+                raise UsageError(f"--repair {args.repair}: no such file")
+            output_path(args.out, "recording")
+            how = rerun_log.repair(args.repair, args.out)
+            print(f"repaired {args.repair} -> {args.out} ({how}); footer written")
+            return 0
+
+        return guard("record", repair)
+
+    def before() -> None:
+        if not (args.out or args.spawn or args.viewer_url):
+            raise UsageError("give --out FILE.rrd, --spawn or --viewer-url")
+        if args.out:
+            output_path(args.out, "recording")
 
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-    from flexflight.clients.client import ClientError
-    from flexflight.clients.connection import client_from_args
-
-    try:
-        client = client_from_args(args)
-    except ClientError as e:
-        print(f"flexflight record: {e}", file=sys.stderr)
-        return 1
-    try:
-        try:
-            info = client.info()
-        except ClientError as e:
-            print(f"flexflight record: {e}", file=sys.stderr)
-            return 1
-        return _record(args, client, info, say)
-    finally:
-        client.close()
+    return run_client("record", args, lambda client, stop: _record(args, client, client.info(), say, stop),
+                      before=before)
 
 
-def _record(args, client, info, say) -> int:
+def _record(args, client, info, say, stop) -> int:
     keys = client.keys
     outline = _outline(args, info)
     n_modes = _n_modes(info)
@@ -358,7 +335,6 @@ def _record(args, client, info, say) -> int:
     states = _StateQueue(client.session, keys.state, args.max_queue)
     streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
                for kind, key in (("diag", keys.diag), ("event", keys.event))]
-    stop = _Stop()
     say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
         f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 10 Hz"
         + (f"; elastic outline x{args.exaggerate:g}" if has_shapes else "; outline drawn rigid (no mode shapes)"
@@ -366,9 +342,9 @@ def _record(args, client, info, say) -> int:
     start = time.monotonic()
     first_t = None
     try:
-        while stop.reason is None:
+        while not stop:
             if args.duration is not None and time.monotonic() - start >= args.duration:
-                stop.reason = "duration"
+                stop.set("duration")
                 break
             inbox.ready.wait(min(states.POLL_S, max(logger.due_in(), 0.0)))
             inbox.ready.clear()
@@ -376,8 +352,8 @@ def _record(args, client, info, say) -> int:
                 logger.add(msg)
                 first_t = logger.last_t if first_t is None else first_t
                 if args.until_t is not None and logger.last_t >= args.until_t:
-                    stop.reason = "until-t"
-                if stop.reason is not None:
+                    stop.set("until-t")
+                if stop:
                     break
             while inbox.items:
                 kind, msg = inbox.items.popleft()
@@ -394,7 +370,6 @@ def _record(args, client, info, say) -> int:
             stream.close()
         logger.close()
         how = outputs.finish()
-        stop.restore()
     wall = time.monotonic() - start
     f = logger.figures()
     size = os.path.getsize(args.out) if args.out and os.path.exists(args.out) else 0

@@ -1,0 +1,82 @@
+"""`flexflight script FILE.yaml`: fly a scripted maneuver against a server.
+
+    flexflight script examples/maneuvers/elevator_doublet.yaml --out runs/doublet
+    flexflight script examples/maneuvers/elevator_sweep.yaml --compare-linear --bode runs/sweep_bode.png
+
+Lockstep maneuvers pause the server and advance it with ctl/step, one
+command period at a time (the command is sent first, and the step reply's
+cmd_id confirms it was applied); real-time ones send commands on the wall
+clock while the server runs.  Inputs are offsets from the trimmed controls,
+taken from the server's reset (or, with --no-reset, from the state at the
+start).  Every state message of the maneuver is kept: `--out P` writes P.csv
+and P.npz (one row per state message, every field flattened) and a summary is
+printed.  The server is left as found (running again if it was running), with
+the controls back at trim.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from flexflight.clients import maneuvers as M
+from flexflight.clients.connection import add_connection_arguments
+from flexflight.clients.runner import EXIT_INTERRUPTED, EXIT_OK, EXIT_STOPPED, UsageError, output_path, run_client, say_error
+from flexflight.clients.script.flying import Run, fly
+from flexflight.clients.script.freqresp import analytic_response, bode_plot, estimate_frequency_response
+from flexflight.clients.script.linear import compare_linear, linear_setup, simulate_linear
+from flexflight.clients.script.outputs import flatten, summary, table, write_outputs
+
+__all__ = ["Run", "fly", "table", "flatten", "write_outputs", "summary", "compare_linear", "linear_setup",
+           "simulate_linear", "estimate_frequency_response", "analytic_response", "bode_plot", "run", "add_arguments"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("maneuver", metavar="FILE.yaml", help="maneuver file (see examples/maneuvers/)")
+    add_connection_arguments(parser)
+    parser.add_argument("--out", "-o", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
+    parser.add_argument("--clock", choices=M.CLOCKS, help="override the file's clock (lockstep or realtime)")
+    parser.add_argument("--no-reset", action="store_true", help="start from the current state, not a reset to trim")
+    parser.add_argument("--compare-linear", action="store_true",
+                        help="run the same input through the trimmed linear model and report differences")
+    parser.add_argument("--bode", metavar="PNG",
+                        help="from an elevator sweep: plot estimated vs analytic q_cockpit/elevator response")
+    parser.add_argument("--vehicle", metavar="FILE",
+                        help="vehicle file for the linear model (default: vehicles/<server's vehicle>.yaml)")
+    parser.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+
+
+def run(args) -> int:
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    plan = {}
+
+    def before() -> None:  # input file and output paths, before waiting for any server
+        try:
+            plan["maneuver"] = M.load(args.maneuver)
+        except M.ManeuverError as e:
+            raise UsageError(e) from None
+        plan["out"] = output_path(args.out or Path("runs") / Path(args.maneuver).stem, "output")
+        if args.bode:
+            output_path(args.bode, "plot")
+
+    def body(client, stop) -> int:
+        try:
+            result = fly(client, plan["maneuver"], clock=args.clock, reset=not args.no_reset, say=say)
+        finally:
+            stop.interrupt = False  # from here on a signal must not cut the files short
+        cols = table(result)
+        csv_path, npz_path = write_outputs(cols, plan["out"])
+        print(summary(result, cols))
+        print(f"wrote {csv_path} and {npz_path} ({len(cols['tau'])} rows, {len(cols)} columns)")
+        if args.compare_linear or args.bode:
+            info = client.info()
+            if args.compare_linear:
+                print(compare_linear(info, result, cols, args.vehicle)[0])
+            if args.bode:
+                print(bode_plot(info, result, cols, args.bode, args.vehicle)[0])
+        if result.stopped == "interrupted":
+            say_error("script", f"interrupted ({stop.reason or 'SIGINT'}); wrote what was flown")
+            return EXIT_INTERRUPTED
+        return EXIT_OK if result.stopped is None else EXIT_STOPPED
+
+    return run_client("script", args, body, interrupt=True, before=before)

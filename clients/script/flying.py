@@ -1,0 +1,144 @@
+"""Flying one maneuver against a server: lockstep (ctl/step per command period) or on the wall clock.
+
+Lockstep pauses the server and advances it one command period at a time (the
+command is sent first; the step reply's cmd_id confirms it was applied).
+Real-time sends commands on the wall clock while the server runs.  Inputs are
+offsets from the trimmed controls.  The server is left as found, controls back
+at trim.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from flexflight.clients import maneuvers as M
+from flexflight.clients.runner import RunError
+
+DEG = 180.0 / math.pi
+
+
+class Run:
+    """What one maneuver produced: the states, the commands sent, the trim."""
+
+    def __init__(self, maneuver: M.Maneuver, trim: dict[str, float], t0: float):
+        self.maneuver = maneuver
+        self.trim = trim
+        self.t0 = t0
+        self.states: list[dict] = []
+        self.cmd_tau: list[float] = []
+        self.cmd_values: list[dict[str, float]] = []
+        self.cmd_unconfirmed = 0
+        self.wall_s = 0.0
+        self.stopped: str | None = None
+
+    def command_at(self, tau: float) -> dict[str, float]:
+        return {k: float(v[0]) for k, v in self.maneuver.commands([tau], self.trim).items()}
+
+
+def _trim_controls(state: dict) -> dict[str, float]:
+    return {k: float(v) for k, v in state["controls"].items()}
+
+
+def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool = True, say=print) -> Run:
+    clock = clock or maneuver.clock
+    info = client.info()
+    dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
+    states = client.subscribe_state()
+    # Stepping counts as running: a server in fallback (lost pilot, --cmd-timeout) steps too, and is resumed after.
+    was_running = states.wait_latest(client.timeout_s)["status"] in ("running", "fallback")
+    if clock == "lockstep":
+        client.pause()
+    start_state = client.reset()["state"] if reset else states.wait_latest(client.timeout_s)
+    if start_state.get("status") == "diverged":
+        raise RunError("server is diverged: reset it (or drop --no-reset)")
+    states.drain()
+    run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
+    run.states.append(start_state)
+    say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
+        f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}")
+    wall0 = time.monotonic()
+    try:
+        if clock == "lockstep":
+            _fly_lockstep(client, run, dt, states)
+        else:
+            _fly_realtime(client, run, states)
+    except KeyboardInterrupt:  # Ctrl-C / SIGTERM: keep what was flown
+        run.stopped = "interrupted"
+    finally:
+        client.send_command(**run.trim)  # controls back to trim whatever happened
+        run.wall_s = time.monotonic() - wall0
+        _collect(run, states, run.states[-1]["seq"] if clock == "lockstep" else None)
+        if clock == "lockstep" and was_running:
+            client.resume()
+    return run
+
+
+def _wait_stream(states, seq: int, timeout_s: float = 0.5) -> None:
+    """Backpressure: let the state stream catch up with a step reply (the server drops, never queues)."""
+    deadline = time.monotonic() + timeout_s
+    while (states.latest is None or states.latest["seq"] < seq) and time.monotonic() < deadline:
+        time.sleep(0.0002)
+
+
+def _fly_lockstep(client, run: Run, dt: float, states) -> None:
+    m = run.maneuver
+    per_cmd = max(1, round(1.0 / (m.command_rate_hz * dt)))
+    n_cmds = math.ceil(m.duration_s / (per_cmd * dt) - 1e-9)
+    for i in range(n_cmds):
+        tau = i * per_cmd * dt
+        cmd = run.command_at(tau)
+        cmd_id = client.send_command(**cmd)
+        run.cmd_tau.append(tau)
+        run.cmd_values.append(cmd)
+        reply = client.control("step", {"n": per_cmd})
+        state = reply["state"]
+        if state.get("cmd_id") != cmd_id:
+            run.cmd_unconfirmed += 1
+        run.states.append(state)  # the stream has it too; _collect dedups by seq
+        _wait_stream(states, state["seq"])
+        if state.get("status") == "diverged":
+            run.stopped = f"diverged at t={state['t']:.3f} s"
+            return
+
+
+def _fly_realtime(client, run: Run, states) -> None:
+    m = run.maneuver
+    period = 1.0 / m.command_rate_hz
+    next_wall = time.monotonic()
+    while True:
+        latest = states.latest
+        tau = float(latest["t"]) - run.t0
+        if tau >= m.duration_s:
+            return
+        if latest.get("status") == "diverged":
+            run.stopped = f"diverged at t={latest['t']:.3f} s"
+            return
+        cmd = run.command_at(tau + period / 2)  # centre of the hold interval
+        client.send_command(**cmd)
+        run.cmd_tau.append(tau)
+        run.cmd_values.append(cmd)
+        next_wall += period
+        delay = next_wall - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        else:
+            next_wall = time.monotonic()  # late: do not burst to catch up
+
+
+def _collect(run: Run, states, last_seq: int | None) -> None:
+    """Every streamed state of the maneuver window, in seq order, without duplicates.
+
+    Lockstep: wait (bounded) until the stream has caught up with the last step reply.
+    """
+    t_end = run.t0 + run.maneuver.duration_s + 1e-9
+    got = {s["seq"]: s for s in run.states}
+    stream_max = -1
+    deadline = time.monotonic() + (2.0 if last_seq is not None else 0.2)
+    while time.monotonic() < deadline and (last_seq is None or stream_max < last_seq):
+        for s in states.drain():
+            stream_max = max(stream_max, s["seq"])
+            if run.t0 <= s["t"] <= t_end:
+                got.setdefault(s["seq"], s)
+        time.sleep(0.01)
+    run.states = [got[k] for k in sorted(got) if got[k]["t"] <= t_end]
