@@ -48,6 +48,11 @@ def run(args: argparse.Namespace) -> int:
     except SourceError as exc:
         print(str(exc), file=sys.stderr)
         return 1
+    except OSError as exc:  # an output folder that cannot be created or written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"flexflight build-vehicle: cannot write {args.output or 'the vehicle file'}: {where}{exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
     except VehicleError as exc:
         # The sections the builder copies through (controls, propulsion, flight_condition, envelope,
         # variants) are checked by the vehicle loader on the generated file.

@@ -272,11 +272,20 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 def _display_path(path: Path) -> str:
-    """The source path relative to the repository (or its name): the header must not depend on the cwd."""
+    """The source path as the header records it, the same from any checkout or install and any cwd.
+
+    Relative to the folder holding the `vehicles/` tree it lives in (the
+    repository, or the installed package with its shipped data), else to the
+    repository, else its name.
+    """
+    p = path.resolve()
+    for folder in p.parents:
+        if folder.name == "vehicles":
+            return p.relative_to(folder.parent).as_posix()
     try:
-        return str(path.resolve().relative_to(REPO_ROOT))
+        return p.relative_to(REPO_ROOT).as_posix()
     except ValueError:
-        return path.name
+        return p.name
 
 
 def _header(source: Source, dp: DesignPoint, checks: massprops.ModeChecks, mass, reference) -> str:
