@@ -31,6 +31,8 @@ class Run:
         self.cmd_unconfirmed = 0
         self.wall_s = 0.0
         self.stopped: str | None = None
+        self.dt = 0.0  # sim time between published states
+        self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
 
     def command_at(self, tau: float) -> dict[str, float]:
         return {k: float(v[0]) for k, v in self.maneuver.commands([tau], self.trim).items()}
@@ -55,6 +57,7 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     states.drain()
     run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
     run.states.append(start_state)
+    run.dt = dt
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
         f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}")
     wall0 = time.monotonic()
@@ -127,7 +130,7 @@ def _fly_realtime(client, run: Run, states) -> None:
 
 
 def _collect(run: Run, states, last_seq: int | None) -> None:
-    """Every streamed state of the maneuver window, in seq order, without duplicates.
+    """Every streamed state of the maneuver window, in seq order, without duplicates or heartbeats.
 
     Lockstep: wait (bounded) until the stream has caught up with the last step reply.
     """
@@ -141,4 +144,15 @@ def _collect(run: Run, states, last_seq: int | None) -> None:
             if run.t0 <= s["t"] <= t_end:
                 got.setdefault(s["seq"], s)
         time.sleep(0.01)
-    run.states = [got[k] for k in sorted(got) if got[k]["t"] <= t_end]
+    kept: list[dict] = []
+    for k in sorted(got):
+        s = got[k]
+        if s["t"] > t_end:
+            continue
+        if kept and s["t"] == kept[-1]["t"]:
+            # A paused server republishes its current state once a second (for late joiners): not a new
+            # sample, and where it falls depends on wall time -- identical runs must give identical rows.
+            run.heartbeats += 1
+            continue
+        kept.append(s)
+    run.states = kept

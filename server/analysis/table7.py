@@ -123,5 +123,5 @@ def report(table: dict[str, dict[str, R.ZPK]]) -> str:
             lines.append(f"         paper      {format_paper(paper['zeros'])}")
         lines.append("")
     lines.append("Known gap: the phugoid is ~10 % high in omega and C3's two real roots differ; the paper does")
-    lines.append("not state its thrust or speed-derivative modelling (see README, 'Reproducing Table 7').")
+    lines.append("not state its thrust or speed-derivative modelling (see README, 'Reproducing the paper', Known gap).")
     return "\n".join(lines)
