@@ -49,7 +49,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
 
 
+def _check_output(path: str) -> str | None:
+    """Create --json's folder and try the file before a long run; the problem as one line, or None."""
+    import os
+
+    try:
+        os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        return f"cannot write {path}: {exc.strerror or exc}"
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.json and (problem := _check_output(args.json)):
+        print(f"flexflight bench-server: {problem}", file=sys.stderr)
+        return 1
     if args.duration < 10.0:
         print("bench-server: note: the issue asks for at least 10 s; running anyway", file=sys.stderr)
     print(f"platform baseline ({args.baseline_s:g} s, separate process) ...", flush=True)

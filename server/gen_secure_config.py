@@ -369,9 +369,13 @@ def run(args: argparse.Namespace) -> int:
             days=args.days,
             force=args.force,
         )
-    except (GenerateError, OSError, ValueError) as e:
+    except (GenerateError, ValueError) as e:
         print(f"flexflight gen-secure-config: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # --out cannot be created or written: a runtime problem, one line
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"flexflight gen-secure-config: cannot write {args.out}: {where}{e.strerror or e}", file=sys.stderr)
+        return 1
     out = written[0].parent
     print(f"wrote {len(written)} files to {out} for {keys.base}" + (" (mutual TLS)" if args.tls else ""))
     print(f"  flexflight serve --secure --zenoh-config {out / 'server.json5'} --prefix {keys.prefix} --name {keys.name}")

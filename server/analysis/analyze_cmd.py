@@ -27,13 +27,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"flexflight analyze: {exc}", file=sys.stderr)
         return 1
     print(table7.report(table))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(table7.to_json(table), indent=2) + "\n")
-        print(f"\nwrote {args.json}")
-    if args.plots:
-        from flexflight.server.analysis.plots import write_figures
+    try:
+        if args.json:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(table7.to_json(table), indent=2) + "\n")
+            print(f"\nwrote {args.json}")
+        if args.plots:
+            from flexflight.server.analysis.plots import write_figures
 
-        for path in write_figures(table, args.plots):
-            print(f"wrote {path}")
+            for path in write_figures(table, args.plots):
+                print(f"wrote {path}")
+    except OSError as exc:  # an output folder that cannot be created or written: one line
+        print(f"flexflight analyze: cannot write {exc.filename or 'output'}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
     return 0
