@@ -2,17 +2,31 @@
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)``
 and ``run(args) -> int``.  Modules are imported only when their command runs,
-so `flexflight check` does not pay for zenoh or rerun start-up.
+so `flexflight check` does not pay for zenoh or rerun start-up.  The
+conventions all verbs share (errors, exit codes, option spelling, progress)
+are in server/cliopts.py and applied here.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+from flexflight.server.cliopts import (
+    EXIT_INTERRUPTED,
+    EXIT_RUNTIME,
+    EXIT_USAGE,
+    CommandError,
+    UsageError,
+    add_quiet,
+    one_line,
+)
 
 # command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "vehicles": ("flexflight.server.vehicle.vehicles_cmd", "list the shipped vehicles and their variants"),
     "check": ("flexflight.server.vehicle.check_cmd", "validate a vehicle file and print a summary"),
     "analyze": ("flexflight.server.analysis.analyze_cmd", "Table 7 comparison: trim, linearize, reduce, poles/zeros"),
     "bench": ("flexflight.server.bench_core", "benchmark the jitted RK4 core (prints figures)"),
@@ -25,13 +39,22 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 
+EPILOG = """\
+conventions (every command):
+  errors     one line on stderr, 'flexflight COMMAND: message', no traceback
+             (FLEXFLIGHT_TRACEBACK=1 shows it)
+  exit code  0 success, 1 runtime failure, 2 usage error, 130 interrupted
+  options    -o/--out for output paths; --vehicle takes a shipped name or a file;
+             dimensional values take a unit: --altitude 5000ft, --duration 2min
+             (a bare number is SI: m, s; rates in Hz); -q/--quiet silences progress,
+             which is shown only on a terminal
+"""
+
 
 def _available() -> dict[str, tuple[str, str]]:
     """Commands whose module is importable (lets the CLI grow with the project)."""
     found = {}
     for name, (module, help_text) in COMMANDS.items():
-        if importlib.util.find_spec(module.rsplit(".", 1)[0]) is None:
-            continue
         try:
             if importlib.util.find_spec(module) is None:
                 continue
@@ -41,32 +64,73 @@ def _available() -> dict[str, tuple[str, str]]:
     return found
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    commands = _available()
-    parser = argparse.ArgumentParser(prog="flexflight", description=__doc__.splitlines()[0])
+def _version() -> str:
+    from flexflight import __version__
+
+    return __version__
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line (exit 2), like every other error."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def _usage_errors() -> tuple[type[BaseException], ...]:
+    """Looked up, not imported: a command that never touched zenoh does not pay for importing it."""
+    found: list[type[BaseException]] = [UsageError]
+    mod = sys.modules.get("flexflight.server.zenoh_config")
+    if mod is not None:
+        found.append(mod.ZenohConfigError)  # a bad --zenoh-config is a usage error
+    return tuple(found)
+
+
+def build_parser(commands: dict[str, tuple[str, str]]) -> argparse.ArgumentParser:
+    parser = _Parser(prog="flexflight", description=__doc__.splitlines()[0], epilog=EPILOG,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"flexflight {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (_, help_text) in commands.items():
         sub.add_parser(name, help=help_text, add_help=False)
-    if not argv or argv[0] not in commands:
-        parser.parse_args(argv)  # prints usage / error and exits
+    return parser
+
+
+def command_parser(name: str, module, help_text: str) -> argparse.ArgumentParser:
+    parser = _Parser(prog=f"flexflight {name}", description=help_text, epilog=EPILOG,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    module.add_arguments(parser)
+    if "--quiet" not in parser._option_string_actions:
+        add_quiet(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    commands = _available()
+    parser = build_parser(commands)
+    if not argv:
         parser.print_help()
-        return 2
+        return 0
+    if argv[0] not in commands:
+        parser.parse_args(argv)  # --help / --version exit here; an unknown command is a usage error
+        parser.error(f"unknown command {argv[0]!r}")
     name, rest = argv[0], argv[1:]
     module = importlib.import_module(commands[name][0])
-    cmd_parser = argparse.ArgumentParser(prog=f"flexflight {name}", description=commands[name][1])
-    module.add_arguments(cmd_parser)
-    args = cmd_parser.parse_args(rest)
+    args = command_parser(name, module, commands[name][1]).parse_args(rest)
+    args._verb = name
     try:
         return int(module.run(args) or 0)
-    except Exception as e:
-        # A bad --zenoh-config (or zenoh flag) in any command: one clear line, no traceback.  Looked up, not
-        # imported: commands that never touch zenoh do not pay for importing it.
-        zenoh_config = sys.modules.get("flexflight.server.zenoh_config")
-        if zenoh_config is not None and isinstance(e, zenoh_config.ZenohConfigError):
-            print(f"flexflight {name}: {e}", file=sys.stderr)
-            return 2
-        raise
+    except KeyboardInterrupt:
+        print(f"flexflight {name}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # the user's data or environment, or a bug: one line either way
+        if os.environ.get("FLEXFLIGHT_TRACEBACK"):
+            raise
+        expected = (CommandError, OSError, ValueError, TimeoutError, *_usage_errors())
+        text = one_line(exc) if isinstance(exc, expected) else f"internal error: {type(exc).__name__}: {one_line(exc)}"
+        print(f"flexflight {name}: {text}", file=sys.stderr)
+        return EXIT_USAGE if isinstance(exc, _usage_errors()) else EXIT_RUNTIME
 
 
 if __name__ == "__main__":

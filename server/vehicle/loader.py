@@ -16,6 +16,7 @@ import yaml
 from flexflight.server.core.atmosphere import G0
 from flexflight.server.core.params import ROW_NAMES_RIGID
 from flexflight.server.vehicle import units
+from flexflight.server.vehicle.shipped import DEFAULT_VEHICLE, VEHICLES_DIR, vehicle_path
 from flexflight.server.vehicle.keyed import KeyedError, KeyedSection, shape_text
 from flexflight.server.vehicle.model import (
     RATE_TERMS_RIGID,
@@ -28,8 +29,7 @@ from flexflight.server.vehicle.model import (
 )
 
 FORMAT = "flexflight-vehicle/1"
-VEHICLES_DIR = Path(__file__).resolve().parents[2] / "vehicles"
-DEFAULT_VEHICLE_PATH = VEHICLES_DIR / "waszak_schmidt_b1.yaml"
+DEFAULT_VEHICLE_PATH = VEHICLES_DIR / f"{DEFAULT_VEHICLE}.yaml"
 
 RATE_TERMS = set(RATE_TERMS_RIGID)
 
@@ -42,8 +42,17 @@ class Section(KeyedSection):
     error = VehicleError
 
 
+def _locate(ref: Path | str) -> Path:
+    try:
+        return vehicle_path(ref)
+    except FileNotFoundError as exc:
+        error = VehicleError(Path(str(ref)), "", str(exc))
+        error.args = (str(exc),)  # no file to name: the message says what was looked for
+        raise error from None
+
+
 def available_variants(path: Path | str) -> tuple[str, ...]:
-    data = _read_yaml(Path(path))
+    data = _read_yaml(_locate(path))
     return tuple((data.get("variants") or {}).keys())
 
 
@@ -77,10 +86,11 @@ def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = 
                  frequency_scale: float | None = None) -> Vehicle:
     """Load and validate a vehicle file.
 
+    path: a file, or a shipped vehicle's name ('waszak_schmidt_b1').
     variant: one of the file's `variants` (default: its `default_variant`).
     frequency_scale: multiply every in vacuo modal frequency (a stiffness knob).
     """
-    path = Path(path)
+    path = _locate(path)
     data = _read_yaml(path)
     top = Section(path, data)
     if top.text("format") != FORMAT:
