@@ -85,11 +85,23 @@ SERVER_LIMITS = {
 }
 
 
+# Re-connecting to a router that went away (restarted, link cut): zenoh's default waits 1 s, then
+# doubles up to 4 s, so a router back after 2 s was found up to 3 s late; a try every 0.1-0.5 s costs
+# one failed connect() per try while it is away and finds it within 0.5 s.
+RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
+
+
+def _fast_reconnect(config: zenoh.Config) -> None:
+    if json.loads(config.get_json("connect/retry")) is None:
+        _insert(config, "connect/retry", RECONNECT_RETRY)
+
+
 def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     """The server: a peer listening on the loopback by default."""
     config = build_config(
         mode="peer", listen=listen, connect=connect, config_file=config_file, default_listen=[DEFAULT_ENDPOINT]
     )
+    _fast_reconnect(config)
     if config_file is None:
         _insert(config, "transport/link/tx/queue/size/interactive_high", STATE_TX_QUEUE_BATCHES)
     for key, (zenoh_default, ours) in SERVER_LIMITS.items():
@@ -111,6 +123,7 @@ def client_config(connect=None, config_file=None, listen=None, lease_ms: int | N
     config = build_config(
         mode="client", listen=listen, connect=connect, config_file=config_file, default_connect=[DEFAULT_ENDPOINT]
     )
+    _fast_reconnect(config)
     if lease_ms is not None and json.loads(config.get_json("transport/link/tx/lease")) == ZENOH_DEFAULT_LEASE_MS:
         if lease_ms < 100:
             raise ZenohConfigError(f"lease {lease_ms} ms is too short (at least 100 ms)")

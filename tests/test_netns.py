@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -41,6 +42,7 @@ reason = netns.available()
 pytestmark = [
     pytest.mark.skipif(reason is not None, reason=f"network-namespace lab tests skipped: {reason}"),
     pytest.mark.timeout(240),
+    pytest.mark.netns,
 ]
 
 NAME = "nsplane"
@@ -95,16 +97,14 @@ class Run:
         return ["--zenoh-config", str(self.secure / f"{role}.json5")] if self.secure else []
 
     def start_router(self) -> None:
-        if self.secure:
-            self.start("router", "rtr", CLI + ["router", "--secure", *self.config("router")])
-        else:
-            self.start("router", "rtr", CLI + ["router", "--listen", "tcp/0.0.0.0:7447"])
+        secure = ["--secure", *self.config("router")] if self.secure else []
+        self.start("router", "rtr", CLI + ["router", "--listen", "tcp/0.0.0.0:7447", *secure])
         wait_until(lambda: "ready" in self.logs["router"].read_text(), 30, "router ready", self.logs.values())
 
     def start_all(self) -> None:
         self.start_router()
-        srv_args = ["--secure", *self.config("server")] if self.secure else [
-            "--connect", self.lab.router_endpoint("srv"), "--listen", "tcp/127.0.0.1:7447"]
+        srv_args = ["--connect", self.lab.router_endpoint("srv")]  # over the file's: the server's view of the router
+        srv_args += ["--secure", *self.config("server")] if self.secure else ["--listen", "tcp/127.0.0.1:7447"]
         # --cmd-timeout = the lease: through a router zenoh itself notices a cut pilot link late (see below).
         self.start("server", "srv", CLI + ["serve", *self.keys, *srv_args, "--cmd-timeout", f"{LEASE_S:g}"])
         cli_ep = ["--connect", self.lab.router_endpoint("cli")]
@@ -165,6 +165,15 @@ def test_link_down_lease_fallback_resume_and_router_restart(lab, tmp_path):
     run.start_all()
     figures = {}
 
+    # ---- command-to-state latency from the client host (via the router) and on the server's host (direct)
+    for where, ns, endpoint in (("routed", "cli", lab.router_endpoint("cli")), ("direct", "srv", "tcp/127.0.0.1:7447")):
+        log = tmp_path / f"latency-{where}.log"
+        lab.popen(ns, PY + ["tests.latency_probe", "--connect", endpoint, *run.keys], log).wait(60)
+        ms = sorted(json.loads(log.read_text().strip().splitlines()[-1])["ms"])
+        assert len(ms) >= 40, (where, len(ms))
+        figures[f"latency_{where}_ms_median"] = statistics.median(ms)
+        figures[f"latency_{where}_ms_p90"] = ms[int(0.9 * len(ms))]
+
     # ---- fault 1: the client host's link down for 2 s
     time.sleep(1.0)
     t_down = time.time()
@@ -212,3 +221,66 @@ def test_link_down_lease_fallback_resume_and_router_restart(lab, tmp_path):
     gaps = int(record_log.split("seq gaps ")[1].split()[0])
     assert gaps >= 2, f"the recorder did not mark both outages as seq gaps: {record_log[-500:]}"
     verify_rrd(tmp_path / "run.rrd")
+
+
+def test_secure_across_the_router_from_another_host(lab, tmp_path):
+    """--secure router between the namespaces: only the pilot's credentials command, by put or publisher."""
+    from flexflight.server import gen_secure_config as G
+    from flexflight.server import protocol as P
+    from tests.test_secure import creds
+
+    cfg = tmp_path / "cfg"
+    run = Run(lab, tmp_path, secure_dir=cfg)
+    keys = P.Keys(run.prefix, NAME)
+    G.generate(cfg, keys, [], router=[lab.router_endpoint("cli")])  # the clients' view; others by flag
+    run.start_all()
+    pilot_user, pilot_password = creds(cfg, "pilot")
+    observer = creds(cfg, "observer")
+    wrong = pilot_password[:-1] + ("A" if pilot_password[-1] != "A" else "B")
+    attackers = {
+        "anonymous client": ["--mode", "client"],
+        "anonymous peer": ["--mode", "peer"],
+        "wrong password": ["--mode", "client", "--user", pilot_user, "--password", wrong],
+        "observer": ["--mode", "client", "--user", observer[0], "--password", observer[1]],
+    }
+    base = time.time_ns() // 1000 + 10**9  # far above the pilot's ids: one applied would show at once
+    results, n = {}, 30
+
+    def attack(who, how, argv, ids_from) -> dict:
+        log = tmp_path / f"attack-{len(results)}.log"
+        proc = lab.popen("cli", PY + ["tests.netns_attack", "--connect", lab.router_endpoint("cli"), "--key", keys.cmd,
+                                       "--ids-from", str(ids_from), "--n", str(n), "--how", how, *argv], log)  # fmt: skip
+        proc.wait(60)
+        time.sleep(0.3)
+        seen = {s["cmd_id"] for s in run.states("routed")} & set(range(ids_from, ids_from + n))
+        out = json.loads(log.read_text().strip().splitlines()[-1])
+        results[(who, how)] = {**out, "applied": len(seen)}
+        return results[(who, how)]
+
+    for i, (who, argv) in enumerate(attackers.items()):
+        for j, how in enumerate(("put", "publisher")):
+            r = attack(who, how, argv, base + (2 * i + j) * 1000)
+            assert r["applied"] == 0, (who, how, r)
+    # Control, last (its ids lock the station's out): the pilot's credentials from the same host land both ways.
+    pilot = ["--mode", "client", "--user", pilot_user, "--password", pilot_password]
+    by_put = attack("pilot", "put", pilot, base + 10**6)
+    by_pub = attack("pilot", "publisher", pilot, base + 2 * 10**6)
+    print("\nsecure across the router:", {f"{w} {h}": (r["opened"], r["matched"], r["applied"]) for (w, h), r in results.items()})
+    assert by_put["applied"] > 0 and by_pub["applied"] > 0 and by_pub["matched"] is True, results
+    run.stop("record")
+    verify_rrd(tmp_path / "run.rrd")
+
+
+def test_delay_and_loss(lab, tmp_path):
+    """tc netem on the client link: 50 ms delay, 5 % loss; commands still fly, states still arrive."""
+    why = netns.netem_available()
+    if why is not None:
+        pytest.skip(f"delay/loss part skipped: {why} (this kernel has no sch_netem)")
+    run = Run(lab, tmp_path)
+    run.start_all()
+    lab.run(lab.ns["cli"], "tc", "qdisc", "add", "dev", lab.dev["cli"], "root", "netem", "delay", "50ms", "loss", "5%")
+    t0 = time.time()
+    time.sleep(3.0)
+    after = [s for s in run.states("direct") if s["w"] > t0 + 0.5]
+    assert after and all(s["status"] == "running" for s in after), "the pilot was lost under 50 ms / 5 %"
+    assert len([s for s in run.states("routed") if s["w"] > t0 + 0.5]) > 1000
