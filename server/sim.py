@@ -13,6 +13,7 @@ import numpy as np
 from flexflight.server.analysis.trim import TrimResult, trim
 from flexflight.server.core import envelope as E
 from flexflight.server.core import eom, flat
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
 
@@ -39,16 +40,26 @@ class Simulation:
         self._force_work = eom.scratch(self.n_modes, len(vehicle.controls))
         self.trim_result: TrimResult = trim(vehicle, altitude_m, mach)
         self.x = np.zeros(S.n_states(self.n_modes))
-        self.u_applied = np.zeros(len(vehicle.controls))
-        self.u_command = np.zeros(len(vehicle.controls))
+        n_act = len(vehicle.controls)
+        # u_applied is the whole input vector the core integrates (server.core.inputs);
+        # u_command covers its actuated channels, which the actuator model moves toward.
+        self.u_applied = np.zeros(I.n_inputs(n_act))
+        self.u_command = np.zeros(n_act)
+        self._actuated = I.actuated_slice(n_act)
+        self._wind = I.wind_slice(n_act)
+        self._gust_rate = I.gust_rate_slice(n_act)
         self.reset()
 
     # -- state ------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the trimmed initial condition; clears a divergence."""
+        """Back to the trimmed initial condition; clears a divergence.
+
+        The wind and gust channels are the air mass's, not the airplane's, so
+        they stay as set.
+        """
         self.x[:] = self.trim_result.x0
-        self.u_applied[:] = self.trim_result.u0
-        self.u_command[:] = self.trim_result.u0
+        self.u_applied[self._actuated] = self.trim_result.u0[self._actuated]
+        self.u_command[:] = self.trim_result.u0[self._actuated]
         self.t = 0.0
         self.step_count = 0
         self.diverged_reason: str | None = None
@@ -81,7 +92,29 @@ class Simulation:
 
     def hold_trim_controls(self) -> None:
         """Command the trim controls (the lost-pilot fallback)."""
-        self.u_command[:] = self.trim_result.u0
+        self.u_command[:] = self.trim_result.u0[self._actuated]
+
+    def set_disturbance(self, wind_body_mps=None, gust_rate_radps=None) -> None:
+        """Set the unactuated inputs: air-mass velocity and angular rate, body axes, SI.
+
+        They apply from the next step on, unfiltered.  Values must be finite.
+        """
+        for value, sl, name in ((wind_body_mps, self._wind, "wind_body_mps"),
+                                (gust_rate_radps, self._gust_rate, "gust_rate_radps")):
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (sl.stop - sl.start,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be {sl.stop - sl.start} finite numbers, got {value!r}")
+            self.u_applied[sl] = arr
+
+    @property
+    def wind_body_mps(self) -> np.ndarray:
+        return self.u_applied[self._wind]
+
+    @property
+    def gust_rate_radps(self) -> np.ndarray:
+        return self.u_applied[self._gust_rate]
 
     # -- stepping ---------------------------------------------------------
     def step(self, n: int = 1) -> int:

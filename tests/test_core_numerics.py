@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from flexflight.server.core import eom, flat
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.core.atmosphere import atmosphere
 from flexflight.server.sim import Simulation
@@ -104,7 +105,7 @@ def test_torque_free_rigid_body_keeps_energy_and_angular_momentum(b1):
     energy0, momentum0 = 0.5 * omega0 @ J @ omega0, np.linalg.norm(J @ omega0)
     ws = flat.workspace_buffer(0, 2)
     fp = flat.flatten_params(p, 2)
-    u = np.array([0.0, 0.0])
+    u = np.zeros(I.n_inputs(2))
     for _ in range(20000):  # 20 s at 1 ms
         flat.step(x, u, 0.001, fp, ws)
     omega = x[S.OMEGA]
@@ -119,7 +120,7 @@ def test_undamped_mode_keeps_amplitude_and_frequency(b1):
     x = np.zeros(S.n_states(4))
     x[S.VEL_U] = 200.0
     x[S.ETA0 + 1] = 0.5  # mode 2, 14.07 rad/s
-    fp, ws, u = flat.flatten_params(p, 2), flat.workspace_buffer(4, 2), np.zeros(2)
+    fp, ws, u = flat.flatten_params(p, 2), flat.workspace_buffer(4, 2), np.zeros(I.n_inputs(2))
     omega, dt = b1.mode_omega_radps[1], 0.001
     n = 10_000
     for _ in range(n):

@@ -15,6 +15,7 @@ import numpy as np
 
 from flexflight.server.analysis.trim import TrimResult
 from flexflight.server.core import eom
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.vehicle import Vehicle, core_params
 
@@ -92,10 +93,10 @@ def linearize(vehicle: Vehicle, trim_result: TrimResult, relative_step: float = 
         eom.outputs(x, u, params, y, xdot, work)  # also fills xdot
         return np.concatenate([xdot, x, y])
 
-    def jac(vector, other, which):
+    def jac(vector, other, which, n_columns):
         h = _steps(vector, relative_step)
         cols = []
-        for i in range(vector.size):
+        for i in range(n_columns):
             plus, minus = vector.copy(), vector.copy()
             plus[i] += h[i]
             minus[i] -= h[i]
@@ -104,12 +105,12 @@ def linearize(vehicle: Vehicle, trim_result: TrimResult, relative_step: float = 
             cols.append((fp - fm) / (2 * h[i]))
         return np.array(cols).T
 
-    jx = jac(x0, u0, "x")
-    ju = jac(u0, x0, "u")
+    jx = jac(x0, u0, "x", nx)
+    ju = jac(u0, x0, "u", nu)  # the actuated inputs; wind and gust channels are not model inputs here
     A, B = jx[:nx], ju[:nx]
     C, D = jx[nx:], ju[nx:]
     state_names = tuple(S.state_names(n))
-    input_names = tuple(c.wire_name for c in vehicle.controls)
+    input_names = tuple(I.input_names(vehicle.controls, actuated_only=True))
     output_names = state_names + tuple(name for name, _ in S.OUTPUTS)
     return LinearModel(A, B, C, D, state_names, input_names, output_names)
 

@@ -15,6 +15,7 @@ import numpy as np
 from scipy import optimize
 
 from flexflight.server.core import eom
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.core.atmosphere import atmosphere
 from flexflight.server.vehicle import Vehicle, core_params
@@ -36,7 +37,7 @@ class TrimResult:
     eta: np.ndarray
     thrust_n: float
     x0: np.ndarray  # full state at trim
-    u0: np.ndarray  # control vector at trim
+    u0: np.ndarray  # input vector at trim (server.core.inputs layout; still air)
     residual: float  # max |equation| at the solution
 
     def to_dict(self) -> dict:
@@ -103,7 +104,7 @@ def trim(vehicle: Vehicle, altitude_m: float | None = None, mach: float | None =
     rows = [S.VEL_U, S.VEL_W, S.Q_RATE] + list(range(S.ETA0 + n, S.ETA0 + 2 * n))
 
     def unpack(z):
-        u = np.zeros(len(vehicle.controls))
+        u = np.zeros(I.n_inputs(len(vehicle.controls)))
         u[i_pitch], u[i_throttle] = z[1], z[2]
         return trimmed_state(n, altitude, airspeed, z[0], gamma_rad, z[3:]), u
 
@@ -130,7 +131,7 @@ def trim(vehicle: Vehicle, altitude_m: float | None = None, mach: float | None =
     if not alo <= alpha <= ahi:
         raise TrimError(f"{where}: trim needs alpha {math.degrees(alpha):.1f} deg, outside the envelope")
     x0, u0 = unpack(sol.x)
-    _, _, _, rho, _, _ = eom.air_data(x0, params)
+    _, _, _, rho, _, _ = eom.air_data(x0, u0, params)
     thrust = float(eom.thrust_magnitude(throttle, rho, params))
     controls = {c.name: float(u0[i]) for i, c in enumerate(vehicle.controls)}
     x0.setflags(write=False)

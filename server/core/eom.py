@@ -2,16 +2,23 @@
 
 `derivatives` is the executive: the order of the sub-models is readable in it
 (atmosphere -> air data -> generalized forces -> rigid and modal equations ->
-kinematics).  Everything is flat-Earth, no wind: air-relative velocity is the
-CG velocity.
+kinematics).  Flat Earth.  The input vector u is laid out in
+server.core.inputs: actuated surfaces and throttle, then the air mass's own
+motion (wind_body, gust rates).  Aerodynamics sees the air-relative velocity
+v_body - wind_body and rates p - p_g ...; gravity, inertia and navigation
+see the motion relative to the Earth.  With zero wind and gust rates both are
+the same numbers bit for bit (x - 0.0 == x).
 
-Controls vector u = [surface_1 .. surface_k (rad), throttle (0..1)].
+The wind input is held over a step like every input, so its rate does not
+enter alpha_dot and beta_dot: a time-varying wind reaches alpha_dot through
+the next step's value.
 """
 
 import math
 
 import numpy as np
 
+from flexflight.server.core import inputs as I
 from flexflight.server.core import params as P
 from flexflight.server.core import state as S
 from flexflight.server.core.atmosphere import RHO0, atmosphere
@@ -19,9 +26,16 @@ from flexflight.server.core.jit import dot_kernel, kernel
 
 
 @kernel
-def air_data(x, p):
-    """Airspeed, alpha, beta, density, speed of sound, dynamic pressure."""
-    u, v, w = x[S.VEL_U], x[S.VEL_V], x[S.VEL_W]
+def air_relative_velocity(x, u):
+    """(u, v, w) of the CG relative to the air mass, body axes: v_body - wind_body."""
+    k = I.wind_index(u.shape[0])
+    return x[S.VEL_U] - u[k], x[S.VEL_V] - u[k + 1], x[S.VEL_W] - u[k + 2]
+
+
+@kernel
+def air_data(x, u_in, p):
+    """Airspeed, alpha, beta, density, speed of sound, dynamic pressure (air-relative)."""
+    u, v, w = air_relative_velocity(x, u_in)
     _, _, rho, sound = atmosphere(-x[S.POS_D])
     airspeed = math.sqrt(u * u + v * v + w * w)
     alpha = math.atan2(w, u)
@@ -53,7 +67,8 @@ def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, work):
     each row is one dot product F[r] . z.
     """
     n_rows = P.N_RIGID_ROWS + n_modes
-    n_surf = u.shape[0] - 1
+    n_surf = I.n_surfaces(u.shape[0])
+    g = I.gust_rate_index(u.shape[0])
     n_static = P.COL_SURFACE0 + n_surf + n_modes
     inv_v = 1.0 / airspeed
     # The term vector z = [s, d / V]; alpha_dot, beta_dot are solved by the caller.
@@ -68,9 +83,9 @@ def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, work):
         z[n_static + P.RCOL_ETA_DOT0 + j] = x[S.ETA0 + n_modes + j] * inv_v
     z[n_static + P.RCOL_ALPHA_DOT] = 0.0
     z[n_static + P.RCOL_BETA_DOT] = 0.0
-    z[n_static + P.RCOL_P] = x[S.P_RATE] * inv_v
-    z[n_static + P.RCOL_Q] = x[S.Q_RATE] * inv_v
-    z[n_static + P.RCOL_R] = x[S.R_RATE] * inv_v
+    z[n_static + P.RCOL_P] = (x[S.P_RATE] - u[g]) * inv_v
+    z[n_static + P.RCOL_Q] = (x[S.Q_RATE] - u[g + 1]) * inv_v
+    z[n_static + P.RCOL_R] = (x[S.R_RATE] - u[g + 2]) * inv_v
     coef = p.force_coef
     n_terms = coef.shape[1]
     qs_area = qbar * p.scalars[P.S_AREA]
@@ -96,8 +111,9 @@ def derivatives(x, u, p, xdot, work):
     mass = sc[P.S_MASS]
     g = sc[P.S_GRAVITY]
 
-    # 1-2. Atmosphere and air data.
-    airspeed, alpha, beta, rho, _, qbar = air_data(x, p)
+    # 1-2. Atmosphere and air data (air-relative velocity ua, va, wa).
+    airspeed, alpha, beta, rho, _, qbar = air_data(x, u, p)
+    ua, va, wa = air_relative_velocity(x, u)
     uu, vv, ww = x[S.VEL_U], x[S.VEL_V], x[S.VEL_W]
     pr, qr, rr = x[S.P_RATE], x[S.Q_RATE], x[S.R_RATE]
     phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
@@ -106,7 +122,7 @@ def derivatives(x, u, p, xdot, work):
     spsi, cpsi = math.sin(psi), math.cos(psi)
 
     # 3. Thrust (force along the thrust axis, applied at the thrust point).
-    thrust = thrust_magnitude(u[u.shape[0] - 1], rho, p)
+    thrust = thrust_magnitude(u[I.throttle_index(u.shape[0])], rho, p)
     tx = thrust * sc[P.S_THRUST_AXIS]
     ty = thrust * sc[P.S_THRUST_AXIS + 1]
     tz = thrust * sc[P.S_THRUST_AXIS + 2]
@@ -123,17 +139,17 @@ def derivatives(x, u, p, xdot, work):
     dv0 = fy / mass + pr * ww - rr * uu + g * sphi * cth
     dw0 = fz / mass + qr * uu - pr * vv + g * cphi * cth
 
-    # alpha = atan2(w, u), beta = asin(v / V): both rates are linear in
+    # alpha = atan2(wa, ua), beta = asin(va / V): both rates are linear in
     # (du, dv, dw), which are affine in (alpha_dot, beta_dot) through the
     # forces.  Solve the 2x2 system exactly instead of lagging a step.
-    v_uw2 = uu * uu + ww * ww
-    v2 = v_uw2 + vv * vv
+    v_uw2 = ua * ua + wa * wa
+    v2 = v_uw2 + va * va
     v_uw = math.sqrt(v_uw2)
     # alpha_dot = ka . (du, dw);  beta_dot = kb . (du, dv, dw)
-    ka_u, ka_w = -ww / v_uw2, uu / v_uw2
-    kb_u = -vv * uu / (v2 * v_uw)
+    ka_u, ka_w = -wa / v_uw2, ua / v_uw2
+    kb_u = -va * ua / (v2 * v_uw)
     kb_v = v_uw / v2
-    kb_w = -vv * ww / (v2 * v_uw)
+    kb_w = -va * wa / (v2 * v_uw)
     ax, ay, az = work[W_A_ALPHA_DOT, P.ROW_X] / mass, work[W_A_ALPHA_DOT, P.ROW_Y] / mass, work[W_A_ALPHA_DOT, P.ROW_Z] / mass
     bx, by, bz = work[W_A_BETA_DOT, P.ROW_X] / mass, work[W_A_BETA_DOT, P.ROW_Y] / mass, work[W_A_BETA_DOT, P.ROW_Z] / mass
     # [1 - ka.a, -ka.b; -kb.a, 1 - kb.b] [ad; bd] = [ka.d0; kb.d0]
@@ -197,7 +213,7 @@ def outputs(x, u, p, y, xdot, work):
     """Air data and sensors, in the order of server.core.state.OUTPUTS."""
     n_modes = p.mode_omega.shape[0]
     alpha_dot, _, thrust = derivatives(x, u, p, xdot, work)
-    airspeed, alpha, beta, _, sound, qbar = air_data(x, p)
+    airspeed, alpha, beta, _, sound, qbar = air_data(x, u, p)
     q_cockpit = x[S.Q_RATE]
     for i in range(n_modes):
         q_cockpit += p.pitch_rate_slopes[i] * x[S.ETA0 + n_modes + i]
@@ -217,6 +233,7 @@ def outputs(x, u, p, y, xdot, work):
 
 
 def scratch_width(n_modes: int, n_controls: int) -> int:
+    """n_controls: the actuated channels (surfaces and throttle)."""
     n_terms = (P.COL_SURFACE0 + n_controls - 1 + n_modes) + (P.RCOL_ETA_DOT0 + n_modes)
     return max(P.N_RIGID_ROWS + n_modes, n_terms)
 

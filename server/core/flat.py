@@ -7,11 +7,13 @@ the parameters and one for the scratch space, and rebuild the readable
 NamedTuples inside compiled code as views (no copy, no allocation).
 
 Parameter buffer: [n_modes, n_controls, then every CoreParams field
-flattened in declaration order].
+flattened in declaration order].  n_controls counts the actuated channels
+(server.core.inputs); u itself also carries the unactuated ones.
 """
 
 import numpy as np
 
+from flexflight.server.core import inputs as I
 from flexflight.server.core import params as P
 from flexflight.server.core import state as S
 from flexflight.server.core.jit import kernel
@@ -88,15 +90,24 @@ def workspace_view(flat, n_states):
 
 
 @kernel
+def check_inputs(u, flat_params):
+    """Kernels do not bounds-check: a u without its wind channels would read past its end."""
+    if u.shape[0] != int(flat_params[1]) + I.N_UNACTUATED:
+        raise ValueError("u must hold the actuated channels and the wind and gust channels (server.core.inputs)")
+
+
+@kernel
 def step(x, u, dt, flat_params, flat_ws):
-    """One RK4 step in place (controls u held)."""
+    """One RK4 step in place (inputs u held, server.core.inputs layout)."""
+    check_inputs(u, flat_params)
     rk4_step(x, u, dt, params_view(flat_params), workspace_view(flat_ws, x.shape[0]))
 
 
 @kernel
 def steps(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws):
-    """n actuator+RK4 steps in place; limits = [min..., max..., rate...]."""
-    nc = u_applied.shape[0]
+    """n actuator+RK4 steps in place; limits = [min..., max..., rate...] of the actuated channels."""
+    check_inputs(u_applied, flat_params)
+    nc = u_command.shape[0]
     return rk4_steps(
         x,
         u_applied,
@@ -118,7 +129,8 @@ def steps_checked(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, 
     Returns (steps done, violation code).  On a violation x is left at the
     last good state (the one before the offending step).
     """
-    nc = u_applied.shape[0]
+    check_inputs(u_applied, flat_params)
+    nc = u_command.shape[0]
     p = params_view(flat_params)
     ws = workspace_view(flat_ws, x.shape[0])
     n_states = x.shape[0]

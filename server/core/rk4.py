@@ -1,7 +1,8 @@
 """Fixed-step classical RK4, compiled with numba; no allocation per step.
 
-Controls are held constant over a step (zero-order hold), the actuator model
-(clamp + rate limit) runs at the step boundary.  `Workspace` holds every
+Inputs are held constant over a step (zero-order hold).  The actuator model
+(clamp + rate limit) runs at the step boundary on the actuated channels only
+(server.core.inputs); the unactuated ones (wind, gust rates) pass as set.  `Workspace` holds every
 scratch array, allocated once by the caller.
 """
 
@@ -51,8 +52,12 @@ def rk4_step(x, u, dt, p, ws):
 
 @kernel
 def actuate(u_applied, u_command, u_min, u_max, rate_max, dt):
-    """Move applied controls toward the command: clamp to limits, rate-limit."""
-    for i in range(u_applied.shape[0]):
+    """Move the actuated channels of u_applied toward u_command: clamp to limits, rate-limit.
+
+    u_command, u_min, u_max, rate_max cover the actuated channels, which come
+    first in u_applied; the rest of u_applied is left as it is.
+    """
+    for i in range(u_command.shape[0]):
         target = min(max(u_command[i], u_min[i]), u_max[i])
         step = rate_max[i] * dt
         delta = min(max(target - u_applied[i], -step), step)
