@@ -112,6 +112,20 @@ class Keys:
     def pilot_any(self) -> str:
         return f"{self.base}/pilot/*"
 
+    @property
+    def pilot_all(self) -> str:
+        """Every pilot token, ids of several chunks included (the server's liveliness subscription)."""
+        return f"{self.base}/pilot/**"
+
+    def pilot_id(self, key: str) -> str:
+        """The id in a pilot liveliness key P/pilot/<id>."""
+        return key[len(self.base) + len("/pilot/"):]
+
+    @property
+    def ctl_any(self) -> str:
+        """Every ctl/* key (the server's one queryable for them)."""
+        return f"{self.base}/ctl/*"
+
     def as_dict(self) -> dict[str, str]:
         keys = {k: getattr(self, k) for k in ("state", "cmd", "diag", "event", "info", "alive")}
         keys.update({f"ctl/{c}": self.ctl(c) for c in CONTROLS})

@@ -20,7 +20,7 @@ import time
 import traceback
 
 from flexflight.server import protocol as P
-from flexflight.server.realtime import DEFAULT_MAX_CATCHUP_S
+from flexflight.server.runtime.pacer import DEFAULT_MAX_CATCHUP_S
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
     import zenoh
 
-    from flexflight.server.server import SimServer
+    from flexflight.server.runtime.server import SimServer
     from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, VehicleError, load_vehicle
     from flexflight.server.zenoh_config import ZenohConfigError, server_config
 

@@ -289,7 +289,7 @@ def test_non_finite_output_freezes_at_the_last_good_state(tmp_path):
     """The last line of defence, in-process: an output that turns NaN (the kernel keeps
     the state itself finite) diverges naming the field; the last good state is shown."""
     from flexflight.clients.client import Client
-    from flexflight.server.server import SimServer
+    from flexflight.server.runtime.server import SimServer
     from flexflight.server.sim import Simulation
     from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
     from flexflight.server.zenoh_config import server_config

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from flexflight.server import protocol as P
-from flexflight.server.realtime import Pacer, RateMeter, WorkStats
+from flexflight.server.runtime.pacer import Pacer, RateMeter, WorkStats
 from flexflight.server.zenoh_config import ZenohConfigError, client_config, server_config
 
 

@@ -1,0 +1,197 @@
+"""The ctl/* handlers and the info reply, with no zenoh: payload bytes in, reply dict out.
+
+A new ctl/* request: its name in protocol.CONTROLS and a parse_*_request
+there (the payload's validation), a method here, and its entry in
+`Controls.handlers`.  Handlers run on the loop thread at a step boundary,
+so they may touch the simulation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from flexflight.server import protocol as P
+from flexflight.server.core import inputs as I
+from flexflight.server.runtime.inbox import CommandInbox
+from flexflight.server.runtime.pacer import Pacer
+from flexflight.server.runtime.publisher import Publisher
+from flexflight.server.runtime.reports import DIAG_PERIOD_S
+from flexflight.server.runtime.supervisor import Supervisor
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How the server was started (for `info`)."""
+
+    clock: str
+    speed: float
+    publish_every: int
+
+
+class Controls:
+    def __init__(self, sim, keys: P.Keys, settings: Settings, supervisor: Supervisor, publisher: Publisher,
+                 pacer: Pacer, inbox: CommandInbox, step_once: Callable[[], bool], stopping: Callable[[], bool]):
+        self.sim = sim
+        self.keys = keys
+        self.settings = settings
+        self.supervisor = supervisor
+        self.publisher = publisher
+        self.pacer = pacer
+        self.inbox = inbox
+        self.step_once = step_once
+        self.stopping = stopping
+        snap = sim.snapshot()
+        self.trim_condition = {"altitude_m": snap["altitude_m"], "mach": snap["mach"]}
+        self.handlers: dict[str, Callable[[bytes], dict[str, Any]]] = {
+            P.CONTROL_PAUSE: self.pause,
+            P.CONTROL_RESUME: self.resume,
+            P.CONTROL_RESET: self.reset,
+            P.CONTROL_TRIM: self.trim,
+            P.CONTROL_STEP: self.step,
+        }
+        # For `info`: static, and ~20 kB of JSON for a vehicle with mode shapes (0.5 ms to encode): encoded once,
+        # spliced into each reply, so info queries cost the loop no more than before.
+        self.geometry = _geometry(sim.vehicle, sim.n_modes)
+        self.geometry_json = b',"geometry":' + P.encode(self.geometry) if self.geometry is not None else b""
+
+    def handle(self, control: str, payload: bytes) -> dict[str, Any]:
+        """The reply to ctl/<control>; a bad request is an error reply, never an exception."""
+        handler = self.handlers.get(control)
+        if handler is None:
+            return P.reply_error(f"unknown control {control[:40]!r}; known: {', '.join(P.CONTROLS)}")
+        try:
+            return handler(payload)
+        except ValueError as e:
+            return P.reply_error(str(e))
+        except Exception as e:  # a bad request must not stop the simulation
+            self.publisher.event(P.EVENT_ERROR, f"ctl/{control} failed: {type(e).__name__}: {e}", force=True)
+            return P.reply_error(f"{type(e).__name__}: {e}")
+
+    # ------------------------------------------------------------ handlers
+    def pause(self, payload: bytes) -> dict[str, Any]:
+        P.parse_empty_request(payload, P.CONTROL_PAUSE)
+        self.publisher.announce(self.supervisor.pause())
+        return P.reply_ok(status=self.supervisor.status, t=self.sim.t)
+
+    def resume(self, payload: bytes) -> dict[str, Any]:
+        P.parse_empty_request(payload, P.CONTROL_RESUME)
+        notices = self.supervisor.resume()
+        if notices:
+            self.pacer.anchor()  # paused time is not owed to the wall clock
+        self.publisher.announce(notices)
+        return P.reply_ok(status=self.supervisor.status, t=self.sim.t)
+
+    def reset(self, payload: bytes) -> dict[str, Any]:
+        P.parse_empty_request(payload, P.CONTROL_RESET)
+        self.sim.reset()
+        self._restarted(P.EVENT_RESET, "reset to the initial trim")
+        return P.reply_ok(status=self.supervisor.status, state=self.publisher.last_state)
+
+    def trim(self, payload: bytes) -> dict[str, Any]:
+        altitude_m, mach = P.parse_trim_request(payload)
+        altitude_m = self.trim_condition["altitude_m"] if altitude_m is None else altitude_m
+        mach = self.trim_condition["mach"] if mach is None else mach
+        try:
+            solution = self.sim.retrim(altitude_m, mach)
+        except Exception as e:  # TrimError and friends: the old trim stays
+            return P.reply_error(f"cannot trim at altitude {altitude_m:.6g} m, Mach {mach:.6g}: {str(e)[:300]}")
+        self.trim_condition = {"altitude_m": altitude_m, "mach": mach}
+        self._restarted(P.EVENT_TRIMMED, f"re-trimmed at altitude {altitude_m:g} m, Mach {mach:g}")
+        return P.reply_ok(status=self.supervisor.status, trim=solution, state=self.publisher.last_state)
+
+    def step(self, payload: bytes) -> dict[str, Any]:
+        n = P.parse_step_request(payload)
+        sup = self.supervisor
+        if not sup.paused or sup.diverged:
+            hint = "reset or trim first" if sup.diverged else "call ctl/pause first"
+            return P.reply_error(f"ctl/step works only while paused (status {sup.status}); {hint}")
+        done = 0
+        while done < n and not self.stopping() and self.step_once():
+            done += 1
+        if sup.diverged:
+            return {**P.reply_error(f"diverged after {done} of {n} steps"), "steps": done,
+                    "state": self.publisher.last_state}
+        if self.publisher.since_state:  # the reply's state is always a published one
+            self.publisher.state()
+        return P.reply_ok(steps=done, state=self.publisher.last_state)
+
+    def _restarted(self, kind: str, message: str) -> None:
+        notices = self.supervisor.restarted(kind, message)
+        self.pacer.anchor()
+        self.publisher.announce(notices)
+
+    # ------------------------------------------------------------ info
+    def info(self, geometry: bool = True) -> dict[str, Any]:
+        """The `P/info` reply; geometry=False leaves out the (static, large) outline."""
+        v, sim, sup, s = self.sim.vehicle, self.sim, self.supervisor, self.settings
+        fields = [{"name": n, "unit": u, "description": d} for n, u, d in P.STATE_ENVELOPE_FIELDS]
+        seen = {f["name"] for f in fields}
+        fields += [f for f in sim.fields() if f["name"] not in seen]
+        rate_hz = 1.0 / sim.dt
+        return P.reply_ok(
+            v=P.PROTOCOL_VERSION,
+            name=self.keys.name,
+            prefix=self.keys.prefix,
+            vehicle=v.name,
+            description=getattr(v, "description", ""),
+            n_modes=sim.n_modes,
+            modes=_mode_names(v, sim.n_modes),
+            status=sup.status,
+            statuses=list(P.STATUSES),
+            clock=s.clock,
+            clock_modes=[*P.CLOCKS, "speed", "lockstep"],
+            speed=s.speed,
+            rate_hz=rate_hz,
+            dt_s=sim.dt,
+            publish_every=s.publish_every,
+            state_rate_hz=rate_hz / s.publish_every,
+            diag_rate_hz=1.0 / DIAG_PERIOD_S,
+            state_fields=fields,
+            diag_fields=[{"name": n, "unit": u, "description": d} for n, u, d in P.DIAG_FIELDS],
+            controls=[
+                {"name": c.name, "wire": c.wire_name, "kind": c.kind, "min": c.min, "max": c.max,
+                 "rate_limit": c.rate_limit, "unit": I.channel_unit(c.kind)}
+                for c in v.controls
+            ],
+            command_ranges={k: list(r) for k, r in self.inbox.spec.ranges.items()},
+            reject_reasons=list(P.REJECT_REASONS),
+            max_cmd_bytes=P.MAX_CMD_BYTES,
+            last_cmd_id=self.inbox.last_id,
+            paused=sup.paused,
+            fallback=sup.fallback_reason,
+            cmd_timeout_s=sup.cmd_timeout_s,
+            pilots=sorted(sup.pilots),
+            trim_condition=dict(self.trim_condition),
+            keys=self.keys.as_dict(),
+            **({"geometry": self.geometry} if geometry else {}),
+        )
+
+    def describe(self) -> str:
+        s = self.settings
+        clock = s.clock if s.speed == 1.0 else f"{s.clock} x{s.speed:g}"
+        return (f"serving {self.sim.vehicle.name} as {self.keys.base} at {1.0 / self.sim.dt:g} Hz ({clock}), "
+                f"state every {s.publish_every} step(s)")
+
+
+def _geometry(vehicle, n_modes: int) -> dict[str, Any] | None:
+    """The vehicle's outline for drawing (body axes, m), with the shapes of the modes simulated: clients on
+    another machine (a recorder, a viewer) need not have the vehicle file."""
+    g = getattr(vehicle, "geometry", None)
+    if g is None:
+        return None
+    out: dict[str, Any] = {"points_m": np.asarray(g.points_m, float).tolist(),
+                           "lines": [list(map(int, line)) for line in g.lines]}
+    shapes = g.mode_shapes_m
+    if shapes is not None and len(shapes) >= n_modes:
+        out["mode_shapes_m"] = np.asarray(shapes[:n_modes], float).tolist()
+    return out
+
+
+def _mode_names(vehicle, n_modes: int) -> list[str]:
+    names = getattr(vehicle, "mode_names", None)
+    if names and len(names) == n_modes:
+        return list(names)
+    return [f"mode_{i + 1}" for i in range(n_modes)]

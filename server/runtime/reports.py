@@ -1,0 +1,76 @@
+"""The loop's figures as messages: the 1 Hz diag and the overrun events."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from flexflight.server import protocol as P
+from flexflight.server.runtime.inbox import CommandInbox
+from flexflight.server.runtime.pacer import Pacer, RateMeter, WorkStats
+from flexflight.server.runtime.supervisor import Notice, Supervisor
+
+DIAG_PERIOD_S = 1.0
+
+
+class Reports:
+    def __init__(self, sim, pacer: Pacer, supervisor: Supervisor, inbox: CommandInbox, speed: float,
+                 clock=time.perf_counter):
+        self.sim = sim
+        self.pacer = pacer
+        self.supervisor = supervisor
+        self.inbox = inbox
+        self.speed = speed
+        self.clock = clock
+        self.rate_hz = 1.0 / sim.dt
+        self.total_steps = 0
+        self.work = WorkStats()
+        self.rate = RateMeter()
+        self.t_start = clock()
+        self._overruns_reported = 0
+        self._slipped_reported = 0.0
+
+    def diag(self, states_published: int) -> dict[str, Any]:
+        rate, span, max_drift = self.rate.window(self.total_steps)
+        c = self.pacer.counters
+        sup = self.supervisor
+        return P.diag_message(
+            t=self.sim.t,
+            uptime_s=self.clock() - self.t_start,
+            status=sup.status,
+            window_s=span,
+            rate_hz=self.rate_hz,
+            achieved_rate_hz=rate / self.speed,
+            sim_minus_wall_s=self.pacer.sim_minus_wall_s() if sup.paced else 0.0,
+            max_abs_sim_minus_wall_s=max_drift,
+            overruns=c.overruns,
+            catchups=c.catchups,
+            slipped_s=c.slipped_s,
+            late_events=c.late_events,
+            work_us=self.work.summary(),
+            steps=self.total_steps,
+            states_published=states_published,
+            cmds_received=self.inbox.received,
+            cmds_accepted=self.inbox.accepted,
+            cmds_rejected=dict(self.inbox.rejected),
+            pilots=len(sup.pilots),
+            fallbacks=sup.fallbacks,
+        )
+
+    def overruns(self) -> list[Notice]:
+        """An event for overruns counted since the last call (rate-limited like any non-status event)."""
+        counters = self.pacer.counters
+        if counters.overruns == self._overruns_reported:
+            return []
+        new = counters.overruns - self._overruns_reported
+        slipped = counters.slipped_s
+        self._overruns_reported = counters.overruns
+        notice = Notice(
+            P.EVENT_OVERRUN,
+            f"loop late beyond the catch-up bound ({new} overrun(s), {slipped:.3f} s slipped in total)",
+            status_change=False, publish_state=False,
+            extra={"overruns": counters.overruns, "new": new,
+                   "slipped_s": slipped - self._slipped_reported},  # this time: the stall ended just now
+        )
+        self._slipped_reported = slipped
+        return [notice]
