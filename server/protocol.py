@@ -17,6 +17,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
+import orjson
+
 PROTOCOL_VERSION = 1
 DEFAULT_PREFIX = "flexflight"
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -40,6 +42,9 @@ CONTROL_RESET = "reset"
 CONTROL_TRIM = "trim"
 CONTROL_STEP = "step"
 CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+
+# The keys under P every server declares (besides ctl/<control> and pilot/<id>).
+MESSAGE_KEYS = ("state", "cmd", "diag", "event", "info", "alive")
 
 # One key chunk: no '/', no wildcards or zenoh-reserved characters.
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -75,61 +80,39 @@ class Keys:
     def base(self) -> str:
         return f"{self.prefix}/{self.name}"
 
-    @property
-    def state(self) -> str:
-        return f"{self.base}/state"
+    def key(self, *chunks: str) -> str:
+        """The one key builder: P/<chunk>/... ."""
+        return "/".join((self.base, *chunks))
 
-    @property
-    def cmd(self) -> str:
-        return f"{self.base}/cmd"
-
-    @property
-    def diag(self) -> str:
-        return f"{self.base}/diag"
-
-    @property
-    def event(self) -> str:
-        return f"{self.base}/event"
-
-    @property
-    def info(self) -> str:
-        return f"{self.base}/info"
-
-    @property
-    def alive(self) -> str:
-        return f"{self.base}/alive"
+    state = property(lambda self: self.key("state"))
+    cmd = property(lambda self: self.key("cmd"))
+    diag = property(lambda self: self.key("diag"))
+    event = property(lambda self: self.key("event"))
+    info = property(lambda self: self.key("info"))
+    alive = property(lambda self: self.key("alive"))
 
     def ctl(self, control: str) -> str:
         if control not in CONTROLS:
             raise ValueError(f"unknown control {control!r}; known: {', '.join(CONTROLS)}")
-        return f"{self.base}/ctl/{control}"
+        return self.key("ctl", control)
 
     def pilot(self, pilot_id: str) -> str:
-        """Liveliness key of one pilot station (lost-pilot fallback, issue 6)."""
-        return f"{self.base}/pilot/{check_key_chunks(pilot_id, 'pilot id')}"
+        """Liveliness key of one pilot station (the lost-pilot fallback)."""
+        return self.key("pilot", check_key_chunks(pilot_id, "pilot id"))
 
-    @property
-    def pilot_any(self) -> str:
-        return f"{self.base}/pilot/*"
-
-    @property
-    def pilot_all(self) -> str:
-        """Every pilot token, ids of several chunks included (the server's liveliness subscription)."""
-        return f"{self.base}/pilot/**"
+    # Wildcard selectors: ids of one chunk (pilot_any, what the secure ACL grants) or of any (pilot_all).
+    pilot_any = property(lambda self: self.key("pilot", "*"))
+    pilot_all = property(lambda self: self.key("pilot", "**"))
+    ctl_any = property(lambda self: self.key("ctl", "*"))
 
     def pilot_id(self, key: str) -> str:
         """The id in a pilot liveliness key P/pilot/<id>."""
-        return key[len(self.base) + len("/pilot/"):]
-
-    @property
-    def ctl_any(self) -> str:
-        """Every ctl/* key (the server's one queryable for them)."""
-        return f"{self.base}/ctl/*"
+        return key[len(self.key("pilot")) + 1:]
 
     def as_dict(self) -> dict[str, str]:
-        keys = {k: getattr(self, k) for k in ("state", "cmd", "diag", "event", "info", "alive")}
+        keys = {k: getattr(self, k) for k in MESSAGE_KEYS}
         keys.update({f"ctl/{c}": self.ctl(c) for c in CONTROLS})
-        keys["pilot"] = f"{self.base}/pilot/<id>"
+        keys["pilot"] = self.key("pilot", "<id>")
         return keys
 
 
@@ -204,6 +187,8 @@ EVENT_ERROR = "error"
 EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
 EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
 EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
+EVENTS = (EVENT_STARTED, EVENT_STOPPED, EVENT_PAUSED, EVENT_RESUMED, EVENT_RESET, EVENT_TRIMMED, EVENT_DIVERGED,
+          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED)
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:
@@ -287,23 +272,15 @@ def encode(msg: dict[str, Any]) -> bytes:
         raise NonFiniteError(find_non_finite(msg) or "<unknown>") from None
 
 
-try:  # optional: ~10x faster than the stdlib encoder, which matters per step
-    import orjson as _orjson
-except ImportError:  # pragma: no cover - depends on the environment
-    _orjson = None
-
-
 def encode_state(msg: dict[str, Any]) -> bytes:
-    """`encode` for the per-step state message, fast when orjson is present.
+    """`encode` for the per-step state message, with orjson (~10x the stdlib encoder's speed).
 
     orjson writes NaN/inf as null instead of failing, so any null beyond the
     legitimate `cmd_id: null` sends the message through `encode`, which names
     the non-finite field (or, if the null was a real None, encodes it right).
     Both encoders write the shortest round-trip float repr: same values.
     """
-    if _orjson is None:
-        return encode(msg)
-    out = _orjson.dumps(msg)
+    out = orjson.dumps(msg)
     if out.count(b"null") != (msg.get("cmd_id", 0) is None):
         return encode(msg)
     return out
@@ -422,6 +399,33 @@ def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return obj
 
 
+def parse_guarded(payload: bytes) -> dict[str, Any]:
+    """The one parser for JSON from the network: a flat object, bounded work, or _Reject.
+
+    Size and nesting are refused unparsed; NaN/Infinity literals, floats that
+    overflow, integers of more than MAX_INT_DIGITS digits and duplicate
+    fields are refused while parsing.
+    """
+    if len(payload) > MAX_CMD_BYTES:
+        raise _Reject(REJECT_TOO_LARGE, f"{len(payload)} bytes > {MAX_CMD_BYTES}")
+    try:
+        text = bytes(payload).decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise _Reject(REJECT_NOT_UTF8, f"invalid UTF-8 at byte {e.start}") from None
+    if text.count("[") + text.count("{") > MAX_BRACKETS:
+        raise _Reject(REJECT_TOO_DEEP, "too many nested or repeated brackets")
+    try:
+        obj = json.loads(text, parse_constant=_no_constant, parse_float=_finite_float, parse_int=_bounded_int,
+                         object_pairs_hook=_unique_pairs)
+    except json.JSONDecodeError as e:
+        raise _Reject(REJECT_BAD_JSON, f"{e.msg} at {e.pos}") from None
+    except RecursionError:
+        raise _Reject(REJECT_TOO_DEEP, "nesting too deep") from None
+    if not isinstance(obj, dict):
+        raise _Reject(REJECT_NOT_OBJECT, f"payload is a JSON {type(obj).__name__}, not an object")
+    return obj
+
+
 def validate_command(payload: bytes, spec: CommandSpec, last_id: int | None = None) -> Command | Rejection:
     """Validate one raw `P/cmd` payload; never raises.
 
@@ -442,27 +446,7 @@ def validate_command(payload: bytes, spec: CommandSpec, last_id: int | None = No
 def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command | Rejection:
     if not payload:
         return Rejection(REJECT_EMPTY, "empty payload")
-    if len(payload) > MAX_CMD_BYTES:
-        return Rejection(REJECT_TOO_LARGE, f"{len(payload)} bytes > {MAX_CMD_BYTES}")
-    try:
-        text = bytes(payload).decode("utf-8")
-    except UnicodeDecodeError as e:
-        return Rejection(REJECT_NOT_UTF8, f"invalid UTF-8 at byte {e.start}")
-    if text.count("[") + text.count("{") > MAX_BRACKETS:
-        return Rejection(REJECT_TOO_DEEP, "too many nested or repeated brackets")
-    try:
-        obj = json.loads(
-            text,
-            parse_constant=_no_constant,
-            parse_float=_finite_float,
-            parse_int=_bounded_int,
-            object_pairs_hook=_unique_pairs,
-        )
-    except json.JSONDecodeError as e:
-        return Rejection(REJECT_BAD_JSON, f"{e.msg} at {e.pos}")
-    if not isinstance(obj, dict):
-        return Rejection(REJECT_NOT_OBJECT, f"payload is a JSON {type(obj).__name__}, not an object")
-
+    obj = parse_guarded(payload)
     unknown = sorted(k for k in obj if k != CMD_ID and k not in spec.ranges)
     if unknown:
         known = ", ".join([CMD_ID, *spec.ranges])
@@ -541,24 +525,10 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
 
 
 def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
+    """A ctl/* request body (empty means {}); ValueError says what is wrong."""
     if not payload:
         return {}
-    if len(payload) > MAX_CMD_BYTES:
-        raise ValueError(f"request of {len(payload)} bytes > {MAX_CMD_BYTES}")
     try:
-        text = bytes(payload).decode("utf-8")
-        if text.count("[") + text.count("{") > MAX_BRACKETS:
-            raise ValueError("request nested too deep")
-        obj = json.loads(text, parse_constant=_reject_constant_value, parse_float=_finite_float,
-                         parse_int=_bounded_int, object_pairs_hook=_unique_pairs)
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
-        raise ValueError(f"request is not JSON: {e}") from None
+        return parse_guarded(payload)
     except _Reject as r:
-        raise ValueError(f"bad request ({r.rejection.reason}): {r.rejection.detail}") from None
-    if not isinstance(obj, dict):
-        raise ValueError("request must be a JSON object")
-    return obj
-
-
-def _reject_constant_value(name: str):
-    raise ValueError(f"{name} is not allowed")
+        raise ValueError(f"request is not a flat JSON object ({r.rejection.reason}): {r.rejection.detail}") from None

@@ -136,23 +136,14 @@ class Simulation:
         return self._out
 
     def snapshot(self) -> dict:
-        """JSON-able SI view of the current state (field names from state.py)."""
+        """JSON-able SI view of the current state (fields from core/state.py and core/inputs.py)."""
         y = self.outputs()
         snap: dict = {"t": self.t}
         for name, sl, _, _ in S.state_groups(self.n_modes):
             snap[name] = self.x[sl].tolist()
-        snap["alpha_rad"] = float(y[S.OUT_ALPHA])
-        snap["beta_rad"] = float(y[S.OUT_BETA])
-        snap["airspeed_mps"] = float(y[S.OUT_AIRSPEED])
-        snap["mach"] = float(y[S.OUT_MACH])
-        snap["altitude_m"] = float(y[S.OUT_ALT])
-        snap["sensors"] = {
-            "q_cockpit_radps": float(y[S.OUT_Q_COCKPIT]),
-            "nz_g": float(y[S.OUT_NZ]),
-            "alpha_dot_radps": float(y[S.OUT_ALPHA_DOT]),
-            "qbar_pa": float(y[S.OUT_QBAR]),
-            "thrust_n": float(y[S.OUT_THRUST]),
-        }
+        for name, i in _AIR_DATA:
+            snap[name] = float(y[i])
+        snap["sensors"] = {name: float(y[i]) for name, i in _SENSORS}
         snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
         return snap
 
@@ -161,19 +152,15 @@ class Simulation:
         out = [{"name": "t", "unit": "s", "size": 1}]
         for name, sl, comps, unit in S.state_groups(self.n_modes):
             out.append({"name": name, "unit": unit, "size": sl.stop - sl.start, "components": list(comps)})
-        out += [
-            {"name": "alpha_rad", "unit": "rad", "size": 1},
-            {"name": "beta_rad", "unit": "rad", "size": 1},
-            {"name": "airspeed_mps", "unit": "m/s", "size": 1},
-            {"name": "mach", "unit": "1", "size": 1},
-            {"name": "altitude_m", "unit": "m", "size": 1},
-            {"name": "sensors.q_cockpit_radps", "unit": "rad/s", "size": 1},
-            {"name": "sensors.nz_g", "unit": "1", "size": 1},
-            {"name": "sensors.alpha_dot_radps", "unit": "rad/s", "size": 1},
-            {"name": "sensors.qbar_pa", "unit": "Pa", "size": 1},
-            {"name": "sensors.thrust_n", "unit": "N", "size": 1},
-        ]
+        out += [{"name": name, "unit": S.OUTPUT_UNITS[name], "size": 1} for name, _ in _AIR_DATA]
+        out += [{"name": f"sensors.{name}", "unit": S.OUTPUT_UNITS[name], "size": 1} for name, _ in _SENSORS]
         for c in self.vehicle.controls:
-            out.append({"name": f"controls.{c.wire_name}", "unit": "rad" if c.kind == "surface" else "1",
+            out.append({"name": f"controls.{c.wire_name}", "unit": I.channel_unit(c.kind),
                         "size": 1, "min": c.min, "max": c.max, "rate_limit": c.rate_limit})
         return out
+
+
+_OUTPUT_INDEX = {name: i for i, (name, _) in enumerate(S.OUTPUTS)}
+_AIR_DATA = tuple((name, _OUTPUT_INDEX[name]) for name in S.AIR_DATA_OUTPUTS)
+_SENSORS = tuple((name, _OUTPUT_INDEX[name]) for name in S.SENSOR_OUTPUTS)
+assert sorted(S.AIR_DATA_OUTPUTS + S.SENSOR_OUTPUTS) == sorted(_OUTPUT_INDEX), "every output in the message once"

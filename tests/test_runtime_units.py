@@ -185,7 +185,7 @@ def test_pause_step_resume(parts):
 def test_bad_requests_are_error_replies(parts):
     _, _, _, ctl = parts
     for control, payload, text in [("pause", b'{"x": 1}', "takes no fields"), ("step", b'{"n": 0}', "n must be"),
-                                   ("step", b"[", "not JSON"), ("trim", b'{"mach": "fast"}', "finite number"),
+                                   ("step", b"[", "not a flat JSON object"), ("trim", b'{"mach": "fast"}', "finite number"),
                                    ("fly", b"", "unknown control")]:
         reply = ctl.handle(control, payload)
         assert reply["ok"] is False and text in reply["error"], (control, reply)

@@ -19,14 +19,18 @@ def test_every_name_is_documented():
         *P.STATUSES,
         *P.CLOCKS,
         *(f"P/ctl/{c}" for c in P.CONTROLS),
-        "P/state", "P/cmd", "P/diag", "P/event", "P/info", "P/alive",
-        P.EVENT_STARTED, P.EVENT_STOPPED, P.EVENT_PAUSED, P.EVENT_RESUMED, P.EVENT_RESET,
-        P.EVENT_TRIMMED, P.EVENT_DIVERGED, P.EVENT_OVERRUN, P.EVENT_CMD_REJECTED, P.EVENT_ERROR,
+        *(f"P/{k}" for k in P.MESSAGE_KEYS),
+        *P.EVENTS,
     ]
     missing = [n for n in names if f"`{n}`" not in DOC]
     assert not missing, f"not in docs/protocol.md: {missing}"
     assert f"version {P.PROTOCOL_VERSION}" in DOC
     assert str(P.MAX_CMD_BYTES) in DOC
+
+
+def test_events_tuple_holds_every_event_kind():
+    defined = {v for k, v in vars(P).items() if k.startswith("EVENT_")}
+    assert set(P.EVENTS) == defined and len(P.EVENTS) == len(defined)
 
 
 def test_json_examples_parse_and_carry_the_version():

@@ -98,3 +98,10 @@ OUT_AIRSPEED, OUT_ALPHA, OUT_BETA, OUT_MACH, OUT_ALT, OUT_QBAR, OUT_ALPHA_DOT, O
     len(OUTPUTS)
 )
 N_OUTPUTS = len(OUTPUTS)
+OUTPUT_UNITS = dict(OUTPUTS)
+
+# How the outputs appear in a state message, in message order: air data at the
+# top level, sensors in the `sensors` object.  Together they are every output.
+AIR_DATA_OUTPUTS = ("alpha_rad", "beta_rad", "airspeed_mps", "mach", "altitude_m")
+SENSOR_OUTPUTS = ("q_cockpit_radps", "nz_g", "alpha_dot_radps", "qbar_pa", "thrust_n")
+
