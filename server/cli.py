@@ -43,7 +43,9 @@ EPILOG = """\
 conventions (every command):
   errors     one line on stderr, 'flexflight COMMAND: message', no traceback
              (FLEXFLIGHT_TRACEBACK=1 shows it)
-  exit code  0 success, 1 runtime failure, 2 usage error, 130 interrupted
+  exit code  0 success; 1 runtime failure (no server, no trim, divergence, I/O);
+             2 usage error (bad option or value, a named vehicle/maneuver/config
+             file missing or malformed); 130 interrupted
   options    -o/--out for output paths; --vehicle takes a shipped name or a file;
              dimensional values take a unit: --altitude 5000ft, --duration 2min
              (a bare number is SI: m, s; rates in Hz); -q/--quiet silences progress,
@@ -77,12 +79,23 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
+# Errors in what the command line names (an option's value, a vehicle, maneuver, source or zenoh config
+# file that is missing or malformed): usage errors, exit 2.  Looked up, not imported: a command that never
+# touched zenoh does not pay for importing it.
+USAGE_ERRORS = (
+    ("flexflight.server.vehicle.keyed", "KeyedError"),
+    ("flexflight.clients.maneuvers", "ManeuverError"),
+    ("flexflight.server.striptheory.surfaces", "SourceError"),
+    ("flexflight.server.zenoh_config", "ZenohConfigError"),
+)
+
+
 def _usage_errors() -> tuple[type[BaseException], ...]:
-    """Looked up, not imported: a command that never touched zenoh does not pay for importing it."""
     found: list[type[BaseException]] = [UsageError]
-    mod = sys.modules.get("flexflight.server.zenoh_config")
-    if mod is not None:
-        found.append(mod.ZenohConfigError)  # a bad --zenoh-config is a usage error
+    for module, name in USAGE_ERRORS:
+        mod = sys.modules.get(module)
+        if mod is not None and hasattr(mod, name):
+            found.append(getattr(mod, name))
     return tuple(found)
 
 

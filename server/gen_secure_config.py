@@ -319,7 +319,7 @@ def _certs_openssl(hostnames: list[str], days: int) -> dict[str, bytes]:
 
 # ---------------------------------------------------------------- command
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", required=True, metavar="DIR", help="directory to write into (created 0700)")
+    parser.add_argument("-o", "--out", required=True, metavar="DIR", help="directory to write into (created 0700)")
     parser.add_argument("--prefix", default=P.DEFAULT_PREFIX, help=f"key prefix of the server (default {P.DEFAULT_PREFIX})")
     parser.add_argument("--name", default=DEFAULT_NAME, help=f"server name in keys (default {DEFAULT_NAME})")
     parser.add_argument(

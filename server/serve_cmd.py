@@ -1,7 +1,7 @@
 """`flexflight serve`: fly a vehicle file in real time over zenoh.
 
     flexflight serve                               # baseline vehicle, 1 kHz, tcp/127.0.0.1:7447
-    flexflight serve --vehicle my.yaml --rate 5000 --listen tcp/127.0.0.1:7448
+    flexflight serve --vehicle straight_wing_elastic --rate 5kHz --listen tcp/127.0.0.1:7448
     flexflight serve --clock fast --paused         # lockstep batch runs via ctl/step
 
 Stops cleanly on Ctrl-C or SIGTERM (liveliness token withdrawn, `stopped`
@@ -20,13 +20,13 @@ import time
 import traceback
 
 from flexflight.server import protocol as P
+from flexflight.server.cliopts import add_quantity, add_vehicle
 from flexflight.server.realtime import DEFAULT_MAX_CATCHUP_S
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--vehicle", metavar="FILE", help="vehicle file (default: the paper's baseline vehicle)")
-    parser.add_argument("--variant", help="vehicle variant inside the file")
-    parser.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="fixed RK4 step rate (default 1000)")
+    add_vehicle(parser)
+    add_quantity(parser, "--rate", "rate", "Hz", default=1000.0, help="fixed RK4 step rate (default 1000 Hz)")
     parser.add_argument("--clock", choices=P.CLOCKS, default=P.CLOCK_REALTIME, help="realtime (default) or fast")
     parser.add_argument("--speed", type=float, default=1.0, metavar="X", help="scaled real time (default 1)")
     parser.add_argument("--publish-every", type=int, default=1, metavar="N", help="publish state every N steps")
@@ -45,9 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fall back to the trim controls (status fallback) when no valid command arrived for T s of sim time; "
         "default: no timeout (the fallback then follows only the pilot's liveliness token)",
     )
-    parser.add_argument("--altitude-m", type=float, help="initial trim altitude (default: the vehicle's)")
+    add_quantity(parser, "--altitude", "length", "m", dest="altitude_m", aliases=("--altitude-m",),
+                 help="initial trim altitude (default: the vehicle's)")
     parser.add_argument("--mach", type=float, help="initial trim Mach number (default: the vehicle's)")
-    parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
+    add_quantity(parser, "--duration", "time", "s", help="stop after this much wall time (default: run until stopped)")
     parser.add_argument(
         "--rt-priority",
         type=int,

@@ -7,14 +7,21 @@ Eq. (57): residualized G_R(s) = G_T(s) + sum_{i deleted} R_i / (0 - lambda_i)
 (The paper writes the poles as -p_i; the deleted terms are their values at
 s = 0, which keeps the static gain.)  Gain is the leading coefficient:
 G = K prod(s - z) / prod(s - p).
+
+Zeros, damping and frequency responses come from python-control; the
+partial-fraction reduction (Eqs. 55-57) is here.  `reduced_statespace` is
+the same reduction for a MIMO state-space model: in modal coordinates
+python-control's `modred` with 'truncate' is Eq. (56) and with 'matchdc'
+Eq. (57).
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
+import control
 import numpy as np
-import scipy.linalg
 
 from flexflight.server.analysis.linear import LinearModel
 
@@ -32,10 +39,12 @@ class ZPK:
         return {"gain": float(self.gain), "poles": roots(self.poles), "zeros": roots(self.zeros)}
 
     def frequency_response(self, omega: np.ndarray) -> np.ndarray:
-        s = 1j * np.asarray(omega)
-        num = np.prod([s - z for z in self.zeros], axis=0) if len(self.zeros) else np.ones_like(s)
-        den = np.prod([s - p for p in self.poles], axis=0) if len(self.poles) else np.ones_like(s)
-        return self.gain * num / den
+        """G(j omega), complex."""
+        return np.asarray(self.transfer_function()(1j * np.asarray(omega, dtype=float)))
+
+    def transfer_function(self) -> control.TransferFunction:
+        """K prod(s - z) / prod(s - p) (roots come in conjugate pairs: real coefficients)."""
+        return control.tf(self.gain * np.poly(self.zeros).real, np.poly(self.poles).real)
 
 
 def sort_roots(roots: np.ndarray) -> np.ndarray:
@@ -51,14 +60,10 @@ def _siso(model: LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, float
 
 
 def transmission_zeros(model: LinearModel) -> np.ndarray:
-    """Finite zeros: generalized eigenvalues of the Rosenbrock pencil [[A, B], [C, D]] - s [[I, 0], [0, 0]]."""
-    A, b, c, d = _siso(model)
-    n = A.shape[0]
-    M = np.block([[A, b[:, None]], [c[None, :], np.array([[d]])]])
-    N = np.zeros_like(M)
-    N[:n, :n] = np.eye(n)
-    values = scipy.linalg.eigvals(M, N)
-    finite = values[np.isfinite(values)]
+    """Finite transmission zeros (python-control: the Rosenbrock pencil's finite generalized eigenvalues)."""
+    _siso(model)
+    zeros = control.ss(model.A, model.B, model.C, model.D).zeros()
+    finite = zeros[np.isfinite(zeros)]
     return finite[np.abs(finite) < 1e8]
 
 
@@ -131,6 +136,54 @@ def residualized(pf: PartialFractions, keep: np.ndarray) -> ZPK:
 
 
 def damping_frequency(root: complex) -> tuple[float, float]:
-    """[zeta, omega] of a complex root (Table 7 notation)."""
+    """[zeta, omega] of one root (Table 7 notation): omega = |root|, zeta = -Re(root)/omega, as control.damp."""
     omega = abs(root)
     return (-root.real / omega if omega > 0 else 1.0), omega
+
+
+def real_modal_form(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[list[int]]]:
+    """T with T^-1 A T block diagonal (1x1 real poles, 2x2 [[sigma, omega], [-omega, sigma]] pairs).
+
+    Built from the eigenvectors (distinct poles, as Eq. 55 assumes); returns
+    T, the eigenvalues in block order and each block's state indices.
+    """
+    lam, V = np.linalg.eig(A)
+    columns, poles, blocks = [], [], []
+    for i in np.argsort(np.abs(lam), kind="stable"):
+        if lam[i].imag < 0:
+            continue  # its conjugate builds the block
+        start = len(columns)
+        if lam[i].imag == 0:
+            columns.append(V[:, i].real)
+            poles.append(lam[i])
+            blocks.append([start])
+        else:
+            columns += [V[:, i].real, V[:, i].imag]
+            poles += [lam[i], lam[i].conjugate()]
+            blocks.append([start, start + 1])
+    return np.array(columns).T, np.array(poles), blocks
+
+
+def reduced_statespace(sys: control.StateSpace, keep: int, method: str) -> control.StateSpace:
+    """Keep the `keep` poles of lowest natural frequency; 'truncated' (Eq. 56) or 'residualized' (Eq. 57).
+
+    In real modal coordinates the modes are decoupled, so python-control's
+    `modred` truncating a mode's states drops its terms of Eq. (55), and
+    matching the DC gain adds their static value R_i / (0 - lambda_i).
+    """
+    methods = {"truncated": "truncate", "residualized": "matchdc"}
+    if method not in methods:
+        raise ValueError(f"unknown reduction {method!r}; use one of {', '.join(methods)}")
+    T, poles, blocks = real_modal_form(sys.A)
+    Ti = np.linalg.inv(T)
+    modal = control.ss(Ti @ sys.A @ T, Ti @ sys.B, sys.C @ T, sys.D)
+    kept = [i for block in blocks if block[0] < keep for i in block]
+    if len(kept) != keep:
+        raise ValueError(f"keeping {keep} poles would split a complex pair")
+    elim = [i for i in range(sys.nstates) if i not in kept]
+    with warnings.catch_warnings():  # an unstable pole (C3's phugoid) is kept, not reduced: the split stays exact
+        warnings.filterwarnings("ignore", "System is unstable", UserWarning)
+        reduced = control.modred(modal, elim, method=methods[method]) if elim else modal
+    return control.ss(reduced.A, reduced.B, reduced.C, reduced.D, inputs=sys.input_labels,
+                      outputs=sys.output_labels, states=[f"mode_{i + 1}" for i in range(reduced.nstates)],
+                      name=f"{sys.name}_{method}")

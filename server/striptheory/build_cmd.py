@@ -13,7 +13,7 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("source", type=Path, help="strip-theory source (format flexflight-strip-source/1)")
-    parser.add_argument("-o", "--output", type=Path, default=None,
+    parser.add_argument("-o", "--out", "--output", dest="output", type=Path, default=None,
                         help="vehicle file to write (default: vehicles/<name>.yaml beside the source's parent)")
     parser.add_argument("--check", action="store_true",
                         help="build and validate only; write nothing; exit 1 if the output differs from -o")
