@@ -53,8 +53,8 @@ def _angle(amplitude_deg: float | None, amplitude: float | None) -> float:
     return math.radians(amplitude_deg) if amplitude_deg is not None else float(amplitude)
 
 
-def _positive(value: float, name: str) -> float:
-    if not (math.isfinite(value) and value > 0):
+def _positive(value: float, name: str, infinite: bool = False) -> float:
+    if not ((math.isfinite(value) or infinite) and value > 0):
         raise ValueError(f"{name} must be a positive number of seconds, got {value}")
     return float(value)
 
@@ -62,7 +62,8 @@ def _positive(value: float, name: str) -> float:
 def step(amplitude_deg: float | None = None, start_s: float = 1.0, duration_s: float = math.inf, *,
          amplitude: float | None = None) -> Signal:
     """Offset `amplitude` from start_s for duration_s (default: to the end of the run)."""
-    return Signal([Segment("step", start_s, _positive(duration_s, "duration_s"), "", _angle(amplitude_deg, amplitude))])
+    return Signal([Segment("step", start_s, _positive(duration_s, "duration_s", infinite=True), "",
+                           _angle(amplitude_deg, amplitude))])
 
 
 def doublet(amplitude_deg: float | None = None, start_s: float = 1.0, width_s: float = 1.0, *,

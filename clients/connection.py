@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 
 from flexflight.server import protocol as P
+from flexflight.server.cliopts import quantity
 
 
 def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +23,8 @@ def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 client configuration")
     group.add_argument("--prefix", default=P.DEFAULT_PREFIX, help=f"key prefix (default {P.DEFAULT_PREFIX})")
     group.add_argument("--name", help="server name (default: the only server alive under the prefix)")
-    group.add_argument("--timeout", type=float, default=5.0, metavar="S", help="wait this long for the server (default 5)")
+    group.add_argument("--timeout", type=quantity("time", "s"), default=5.0, metavar="VALUE[s]",
+                       help="wait this long for the server (default 5 s)")
 
 
 def client_from_args(args: argparse.Namespace, wait: bool = True):

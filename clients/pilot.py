@@ -29,6 +29,7 @@ import time
 
 from flexflight.clients import pilot_mapping as PM
 from flexflight.clients.connection import add_connection_arguments
+from flexflight.server.cliopts import quantity
 
 DEG = 180.0 / math.pi
 
@@ -55,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="zenoh lease this station announces: a hung station or a lost link puts the server in "
                         "fallback after at most this long (default %(default)s; zenoh's own is 10000; a "
                         "--zenoh-config lease wins)")
-    s.add_argument("--duration", type=float, metavar="S", help="quit after S seconds")
+    s.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="quit after this much time")
     s.add_argument("--headless", action="store_true", help="no window (same as SDL_VIDEODRIVER=dummy)")
     s.add_argument("--screenshot", metavar="PNG", help="save the window to PNG when quitting")
 

@@ -50,6 +50,7 @@ os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
 
 from flexflight.clients import rerun_log  # noqa: E402 - after RUST_LOG
 from flexflight.clients.connection import add_connection_arguments  # noqa: E402
+from flexflight.server.cliopts import quantity  # noqa: E402
 
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 ARCHIVE_BATCHER_TICK_S = 2.0  # bar chart and text rows only (see StateLogger): few, and few pending
@@ -70,7 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--repair", metavar="KILLED.rrd",
                      help="rewrite a killed recording (no footer) as a complete file at --out, then exit")
     what = parser.add_argument_group("what to record")
-    what.add_argument("--vehicle", metavar="FILE", help="vehicle YAML for the 3D outline (default: from the server)")
+    what.add_argument("--vehicle", metavar="NAME|FILE", help="shipped vehicle or vehicle YAML for the 3D outline (default: from the server)")
     what.add_argument("--exaggerate", type=float, default=5.0,
                       help="elastic deformation drawn x this factor (default %(default)s)")
     what.add_argument("--flush-ms", type=float, default=25.0,
@@ -78,8 +79,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     what.add_argument("--archive-s", type=float, default=30.0,
                       help="archive chunks hold at most this many wall seconds of rows (and 8192 rows, 4 MiB) "
                            "(default %(default)s s)")
-    what.add_argument("--duration", type=float, help="stop after this many wall seconds")
-    what.add_argument("--until-t", type=float, help="stop once sim time reaches this (s)")
+    what.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="stop after this much wall time")
+    what.add_argument("--until-t", type=quantity("time", "s"), metavar="VALUE[s]", help="stop once sim time reaches this")
     what.add_argument("--max-queue", type=int, default=20000,
                       help="bounded receive queue, states (default %(default)s; when full the oldest are dropped, "
                            "seen as seq gaps)")
@@ -153,10 +154,15 @@ def _outline(args, info: dict | None):
             return o
     vehicle = info.get("vehicle")
     vfile = info.get("vehicle_file") or (vehicle.get("file") if isinstance(vehicle, dict) else None)
-    if not vfile and isinstance(vehicle, str):  # the server names its vehicle: look in vehicles/
-        from flexflight.server.vehicle import VEHICLES_DIR
+    if not vfile and isinstance(vehicle, str):  # the server names its vehicle: a shipped one?
+        vfile = vehicle
+    if vfile:
+        from flexflight.server.vehicle.shipped import vehicle_path
 
-        vfile = Path(VEHICLES_DIR) / f"{vehicle}.yaml"
+        try:
+            vfile = vehicle_path(vfile)
+        except FileNotFoundError:
+            return None
     if vfile and Path(vfile).is_file():
         try:
             return rerun_log.Outline.from_geometry(load_vehicle(vfile, info.get("variant")).geometry)

@@ -27,14 +27,16 @@ import numpy as np
 
 from flexflight.clients import maneuvers as M
 from flexflight.clients.connection import add_connection_arguments
+from flexflight.server.vehicle.shipped import maneuver_path
 
 DEG = 180.0 / math.pi
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("maneuver", metavar="FILE.yaml", help="maneuver file (see examples/maneuvers/)")
+    parser.add_argument("maneuver", metavar="MANEUVER",
+                        help="maneuver file, or a shipped example by name (elevator_doublet, elevator_3211, ...)")
     add_connection_arguments(parser)
-    parser.add_argument("--out", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
+    parser.add_argument("-o", "--out", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
     parser.add_argument("--clock", choices=M.CLOCKS, help="override the file's clock (lockstep or realtime)")
     parser.add_argument("--no-reset", action="store_true", help="start from the current state, not a reset to trim")
     parser.add_argument("--compare-linear", action="store_true",
@@ -434,7 +436,10 @@ def run(args) -> int:
 
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     try:
-        maneuver = M.load(args.maneuver)
+        maneuver = M.load(maneuver_path(args.maneuver))
+    except FileNotFoundError as e:
+        print(f"flexflight script: {e}", file=sys.stderr)
+        return 2
     except M.ManeuverError as e:
         print(f"flexflight script: {e}", file=sys.stderr)
         return 2
