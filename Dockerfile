@@ -12,21 +12,27 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     MPLBACKEND=Agg \
     NUMBA_CACHE_DIR=/var/cache/flexflight/numba
 
-WORKDIR /opt/flexflight
+WORKDIR /tmp/flexflight-src
 COPY pyproject.toml README.md ./
+COPY api ./api
 COPY server ./server
 COPY clients ./clients
 COPY vehicles ./vehicles
+COPY examples/maneuvers ./examples/maneuvers
 
-# Editable install: vehicle files are found beside the package sources.
-# The numba cache is compiled here, at build time, into a directory the
-# unprivileged runtime user can still write (a different CPU recompiles).
-RUN pip install --no-cache-dir -e . \
+# A regular (non-editable) install: the package, its vehicle files and example
+# maneuvers go to site-packages and the sources are removed, so the image runs
+# exactly what a `pip install flexflight` user gets.  The numba cache is
+# compiled here, at build time, into a directory the unprivileged runtime user
+# can still write (a different CPU recompiles).
+RUN pip install --no-cache-dir . \
+    && rm -rf /tmp/flexflight-src \
     && useradd --system --uid 10001 --no-create-home --shell /usr/sbin/nologin flexflight \
     && mkdir -p "$NUMBA_CACHE_DIR" \
     && flexflight serve --warm-cache \
     && chown -R flexflight "$NUMBA_CACHE_DIR"
 
+WORKDIR /
 USER 10001
 EXPOSE 7447/tcp
 STOPSIGNAL SIGTERM

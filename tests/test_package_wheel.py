@@ -99,10 +99,10 @@ def test_commands_from_another_directory(installed):
     assert check.count("trim: alpha") == 3 and "OK" in check
     assert str(installed["venv"]) in check  # the shipped file, found inside the installed package
     t0 = time.monotonic()
-    analyze = _run([cli, "analyze", "-o", "model.npz"], cwd, env)
-    print(f"analyze from the wheel (cold numba cache): {time.monotonic() - t0:.1f} s")
+    analyze = _run([cli, "analyze", "--json", "t7.json", "-o", "model.npz"], cwd, env)
+    print(f"analyze from the wheel: {time.monotonic() - t0:.1f} s")
     assert "C2 residualized" in analyze.stdout and analyze.stderr == ""  # piped: no progress lines
-    assert (cwd / "model.npz").stat().st_size > 1000
+    assert (cwd / "model.npz").stat().st_size > 1000 and "C3" in (cwd / "t7.json").read_text()
 
 
 def test_serve_and_record_from_another_directory(installed):

@@ -51,6 +51,8 @@ def test_dockerfile_shape():
     assert "NUMBA_CACHE_DIR=" in env
     assert any(w == "EXPOSE" and a.startswith("7447") for w, a in ins)
     assert any(w == "RUN" and "--warm-cache" in a for w, a in ins)
+    install = next(a for w, a in ins if w == "RUN" and "pip install" in a)
+    assert " -e " not in f" {install} " and "--editable" not in install  # the image runs the installed package
     cmd = json.loads(next(a for w, a in ins if w == "CMD"))
     assert cmd[:2] == ["flexflight", "serve"] and "tcp/0.0.0.0:7447" in cmd
     assert "USER" in words
