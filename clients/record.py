@@ -62,7 +62,7 @@ ARCHIVE_BATCHER_TICK_S = 2.0  # bar chart and text rows only (see StateLogger): 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_connection_arguments(parser)  # --connect, --zenoh-config, --prefix, --name, --timeout
     out = parser.add_argument_group("rerun output")
-    out.add_argument("--out", "-o", metavar="FILE.rrd", help="write the recording to this file")
+    out.add_argument("-o", "--out", metavar="FILE.rrd", help="write the recording to this file")
     out.add_argument("--spawn", action="store_true", help="spawn a native Rerun viewer and stream to it")
     out.add_argument("--viewer-url", metavar="URL", nargs="?", const=DEFAULT_VIEWER_URL,
                      help=f"stream to a running viewer (default URL {DEFAULT_VIEWER_URL})")
@@ -84,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     what.add_argument("--max-queue", type=int, default=20000,
                       help="bounded receive queue, states (default %(default)s; when full the oldest are dropped, "
                            "seen as seq gaps)")
-    what.add_argument("--quiet", "-q", action="store_true", help="print only the final summary")
+    what.add_argument("-q", "--quiet", action="store_true", help="print only the final summary")
 
 
 # ---------------------------------------------------------------- zenoh side

@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="from an elevator sweep: plot estimated vs analytic q_cockpit/elevator response")
     parser.add_argument("--vehicle", metavar="FILE",
                         help="vehicle file for the linear model (default: vehicles/<server's vehicle>.yaml)")
-    parser.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
 
 
 # ---------------------------------------------------------------- flying
