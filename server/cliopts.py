@@ -78,14 +78,31 @@ def quantity(dimension: str, default_unit: str):
 
 
 def add_quantity(parser, name: str, dimension: str, default_unit: str, dest: str | None = None,
-                 aliases: tuple[str, ...] = (), help: str = "", **kwargs) -> None:
-    """``--NAME VALUE[UNIT]``, plus hidden alias spellings that share its dest."""
+                 aliases: tuple[str, ...] | dict[str, str] = (), store_unit: str | None = None, help: str = "",
+                 **kwargs) -> None:
+    """``--NAME VALUE[UNIT]`` (a bare number is in default_unit), plus hidden alias spellings sharing its dest.
+
+    aliases: old spellings; a dict gives each its own bare-number unit ({"--lease-ms": "ms"}).
+    store_unit: keep the value in this unit in `dest` (default SI), so code reading an old
+    `args.lease_ms` needs no change.
+    """
     dest = dest or name.lstrip("-").replace("-", "_")
-    kind = quantity(dimension, default_unit)
-    parser.add_argument(name, type=kind, dest=dest, metavar=f"VALUE[{default_unit}]",
+    scale = 1.0 / parse_quantity(f"1 {store_unit}", dimension, store_unit) if store_unit else 1.0
+
+    def kind(unit: str):
+        convert = quantity(dimension, unit)
+
+        def stored(text: str) -> float:
+            return convert(text) * scale
+
+        stored.__name__ = convert.__name__
+        return stored
+
+    parser.add_argument(name, type=kind(default_unit), dest=dest, metavar=f"VALUE[{default_unit}]",
                         help=f"{help} (bare number: {default_unit})" if help else None, **kwargs)
-    for alias in aliases:
-        parser.add_argument(alias, type=kind, dest=dest, help=argparse.SUPPRESS)
+    units = aliases if isinstance(aliases, dict) else {a: default_unit for a in aliases}
+    for alias, unit in units.items():
+        parser.add_argument(alias, type=kind(unit), dest=dest, help=argparse.SUPPRESS)
 
 
 def add_out(parser, metavar: str = "PATH", help: str = "output path", **kwargs) -> None:
@@ -118,7 +135,7 @@ class Progress:
 
     def __call__(self, message: str) -> None:
         if self.enabled:
-            print(f"flexflight {self.verb}: {message} ({time.monotonic() - self._t0:.1f} s)",
+            print(f"flexflight {self.verb}: {message} [{time.monotonic() - self._t0:.1f} s]",
                   file=self.stream, flush=True)
 
 

@@ -30,18 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--clock", choices=P.CLOCKS, default=P.CLOCK_REALTIME, help="realtime (default) or fast")
     parser.add_argument("--speed", type=float, default=1.0, metavar="X", help="scaled real time (default 1)")
     parser.add_argument("--publish-every", type=int, default=1, metavar="N", help="publish state every N steps")
-    parser.add_argument(
-        "--max-catchup-ms",
-        type=float,
-        default=DEFAULT_MAX_CATCHUP_S * 1e3,
-        metavar="MS",
-        help="lateness the loop catches up by running steps back to back; beyond it an overrun is counted",
-    )
+    add_quantity(parser, "--max-catchup", "time", "s", dest="max_catchup_ms", store_unit="ms",
+                 aliases={"--max-catchup-ms": "ms"}, default=DEFAULT_MAX_CATCHUP_S * 1e3,
+                 help="lateness the loop catches up by running steps back to back; beyond it an overrun is counted")
     parser.add_argument("--paused", action="store_true", help="start paused (lockstep through ctl/step)")
-    parser.add_argument(
-        "--cmd-timeout",
-        type=float,
-        metavar="T",
+    add_quantity(
+        parser, "--cmd-timeout", "time", "s",
         help="fall back to the trim controls (status fallback) when no valid command arrived for T s of sim time; "
         "default: no timeout (the fallback then follows only the pilot's liveliness token)",
     )
@@ -114,8 +108,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"flexflight serve: {e}", file=sys.stderr)
             return 2
 
+    from flexflight.server.cliopts import Progress
     from flexflight.server.sim import Simulation
 
+    Progress(args, "serve")(f"trimming {vehicle.name} and loading the numba core (the first run compiles it)")
     try:
         sim = Simulation(vehicle, rate_hz=args.rate, altitude_m=args.altitude_m, mach=args.mach)
     except Exception as e:  # TrimError, bad condition: say what, do not trace back
@@ -195,7 +191,7 @@ def _check_args(args: argparse.Namespace) -> str | None:
     if args.publish_every < 1:
         return f"--publish-every must be >= 1, got {args.publish_every}"
     if not args.max_catchup_ms * 1e-3 >= 1.0 / args.rate:
-        return "--max-catchup-ms must be at least one step"
+        return "--max-catchup (--max-catchup-ms) must be at least one step"
     if not 0 <= args.rt_priority <= 99:
         return f"--rt-priority must be in [0, 99], got {args.rt_priority}"
     if args.duration is not None and not args.duration > 0:

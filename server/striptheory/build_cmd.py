@@ -20,7 +20,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from flexflight.server.cliopts import Progress
     from flexflight.server.striptheory.builder import build_vehicle
+
+    Progress(args, "build-vehicle")(f"building from {args.source}: strip theory, mode shapes, design trim")
     from flexflight.server.striptheory.surfaces import SourceError
     from flexflight.server.vehicle.loader import VehicleError
 
