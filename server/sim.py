@@ -13,6 +13,7 @@ import numpy as np
 from flexflight.server.analysis.trim import TrimResult, trim
 from flexflight.server.core import envelope as E
 from flexflight.server.core import eom, flat
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
 
@@ -39,16 +40,26 @@ class Simulation:
         self._force_work = eom.scratch(self.n_modes, len(vehicle.controls))
         self.trim_result: TrimResult = trim(vehicle, altitude_m, mach)
         self.x = np.zeros(S.n_states(self.n_modes))
-        self.u_applied = np.zeros(len(vehicle.controls))
-        self.u_command = np.zeros(len(vehicle.controls))
+        n_act = len(vehicle.controls)
+        # u_applied is the whole input vector the core integrates (server.core.inputs);
+        # u_command covers its actuated channels, which the actuator model moves toward.
+        self.u_applied = np.zeros(I.n_inputs(n_act))
+        self.u_command = np.zeros(n_act)
+        self._actuated = I.actuated_slice(n_act)
+        self._wind = I.wind_slice(n_act)
+        self._gust_rate = I.gust_rate_slice(n_act)
         self.reset()
 
     # -- state ------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the trimmed initial condition; clears a divergence."""
+        """Back to the trimmed initial condition; clears a divergence.
+
+        The wind and gust channels are the air mass's, not the airplane's, so
+        they stay as set.
+        """
         self.x[:] = self.trim_result.x0
-        self.u_applied[:] = self.trim_result.u0
-        self.u_command[:] = self.trim_result.u0
+        self.u_applied[self._actuated] = self.trim_result.u0[self._actuated]
+        self.u_command[:] = self.trim_result.u0[self._actuated]
         self.t = 0.0
         self.step_count = 0
         self.diverged_reason: str | None = None
@@ -81,7 +92,29 @@ class Simulation:
 
     def hold_trim_controls(self) -> None:
         """Command the trim controls (the lost-pilot fallback)."""
-        self.u_command[:] = self.trim_result.u0
+        self.u_command[:] = self.trim_result.u0[self._actuated]
+
+    def set_disturbance(self, wind_body_mps=None, gust_rate_radps=None) -> None:
+        """Set the unactuated inputs: air-mass velocity and angular rate, body axes, SI.
+
+        They apply from the next step on, unfiltered.  Values must be finite.
+        """
+        for value, sl, name in ((wind_body_mps, self._wind, "wind_body_mps"),
+                                (gust_rate_radps, self._gust_rate, "gust_rate_radps")):
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (sl.stop - sl.start,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be {sl.stop - sl.start} finite numbers, got {value!r}")
+            self.u_applied[sl] = arr
+
+    @property
+    def wind_body_mps(self) -> np.ndarray:
+        return self.u_applied[self._wind]
+
+    @property
+    def gust_rate_radps(self) -> np.ndarray:
+        return self.u_applied[self._gust_rate]
 
     # -- stepping ---------------------------------------------------------
     def step(self, n: int = 1) -> int:
@@ -103,23 +136,14 @@ class Simulation:
         return self._out
 
     def snapshot(self) -> dict:
-        """JSON-able SI view of the current state (field names from state.py)."""
+        """JSON-able SI view of the current state (fields from core/state.py and core/inputs.py)."""
         y = self.outputs()
         snap: dict = {"t": self.t}
         for name, sl, _, _ in S.state_groups(self.n_modes):
             snap[name] = self.x[sl].tolist()
-        snap["alpha_rad"] = float(y[S.OUT_ALPHA])
-        snap["beta_rad"] = float(y[S.OUT_BETA])
-        snap["airspeed_mps"] = float(y[S.OUT_AIRSPEED])
-        snap["mach"] = float(y[S.OUT_MACH])
-        snap["altitude_m"] = float(y[S.OUT_ALT])
-        snap["sensors"] = {
-            "q_cockpit_radps": float(y[S.OUT_Q_COCKPIT]),
-            "nz_g": float(y[S.OUT_NZ]),
-            "alpha_dot_radps": float(y[S.OUT_ALPHA_DOT]),
-            "qbar_pa": float(y[S.OUT_QBAR]),
-            "thrust_n": float(y[S.OUT_THRUST]),
-        }
+        for name, i in _AIR_DATA:
+            snap[name] = float(y[i])
+        snap["sensors"] = {name: float(y[i]) for name, i in _SENSORS}
         snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
         return snap
 
@@ -128,19 +152,15 @@ class Simulation:
         out = [{"name": "t", "unit": "s", "size": 1}]
         for name, sl, comps, unit in S.state_groups(self.n_modes):
             out.append({"name": name, "unit": unit, "size": sl.stop - sl.start, "components": list(comps)})
-        out += [
-            {"name": "alpha_rad", "unit": "rad", "size": 1},
-            {"name": "beta_rad", "unit": "rad", "size": 1},
-            {"name": "airspeed_mps", "unit": "m/s", "size": 1},
-            {"name": "mach", "unit": "1", "size": 1},
-            {"name": "altitude_m", "unit": "m", "size": 1},
-            {"name": "sensors.q_cockpit_radps", "unit": "rad/s", "size": 1},
-            {"name": "sensors.nz_g", "unit": "1", "size": 1},
-            {"name": "sensors.alpha_dot_radps", "unit": "rad/s", "size": 1},
-            {"name": "sensors.qbar_pa", "unit": "Pa", "size": 1},
-            {"name": "sensors.thrust_n", "unit": "N", "size": 1},
-        ]
+        out += [{"name": name, "unit": S.OUTPUT_UNITS[name], "size": 1} for name, _ in _AIR_DATA]
+        out += [{"name": f"sensors.{name}", "unit": S.OUTPUT_UNITS[name], "size": 1} for name, _ in _SENSORS]
         for c in self.vehicle.controls:
-            out.append({"name": f"controls.{c.wire_name}", "unit": "rad" if c.kind == "surface" else "1",
+            out.append({"name": f"controls.{c.wire_name}", "unit": I.channel_unit(c.kind),
                         "size": 1, "min": c.min, "max": c.max, "rate_limit": c.rate_limit})
         return out
+
+
+_OUTPUT_INDEX = {name: i for i, (name, _) in enumerate(S.OUTPUTS)}
+_AIR_DATA = tuple((name, _OUTPUT_INDEX[name]) for name in S.AIR_DATA_OUTPUTS)
+_SENSORS = tuple((name, _OUTPUT_INDEX[name]) for name in S.SENSOR_OUTPUTS)
+assert sorted(S.AIR_DATA_OUTPUTS + S.SENSOR_OUTPUTS) == sorted(_OUTPUT_INDEX), "every output in the message once"

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from flexflight.clients import maneuvers as M
 from flexflight.clients.connection import add_connection_arguments
+from flexflight.server.vehicle.shipped import maneuver_path
 from flexflight.clients.runner import EXIT_INTERRUPTED, EXIT_OK, EXIT_STOPPED, UsageError, output_path, run_client, say_error
 from flexflight.clients.script.flying import Run, fly
 from flexflight.clients.script.freqresp import analytic_response, bode_plot, estimate_frequency_response
@@ -32,7 +33,8 @@ __all__ = ["Run", "fly", "table", "flatten", "write_outputs", "summary", "compar
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("maneuver", metavar="FILE.yaml", help="maneuver file (see examples/maneuvers/)")
+    parser.add_argument("maneuver", metavar="MANEUVER",
+                        help="maneuver file, or a shipped example by name (elevator_doublet, elevator_3211, ...)")
     add_connection_arguments(parser)
     parser.add_argument("--out", "-o", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
     parser.add_argument("--clock", choices=M.CLOCKS, help="override the file's clock (lockstep or realtime)")
@@ -52,8 +54,8 @@ def run(args) -> int:
 
     def before() -> None:  # input file and output paths, before waiting for any server
         try:
-            plan["maneuver"] = M.load(args.maneuver)
-        except M.ManeuverError as e:
+            plan["maneuver"] = M.load(maneuver_path(args.maneuver))
+        except (M.ManeuverError, FileNotFoundError) as e:
             raise UsageError(e) from None
         plan["out"] = output_path(args.out or Path("runs") / Path(args.maneuver).stem, "output")
         if args.bode:
