@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import secrets
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
@@ -130,7 +131,8 @@ def name_from_alive_key(key: str, prefix: str) -> str:
 # Fields the protocol adds around the simulation snapshot: (name, unit, meaning).
 STATE_ENVELOPE_FIELDS = (
     ("v", "1", "protocol version"),
-    ("seq", "1", "state message counter, +1 per published state, from 0"),
+    ("run_id", "", "this run's id (16 hex digits): new at every server start, ctl/reset and ctl/trim"),
+    ("seq", "1", "state message counter within the run: +1 per published state, from 0 at the run's start"),
     ("t", "s", "simulation time"),
     ("status", "", f"one of {', '.join(STATUSES)}"),
     ("cmd_id", "1", "id of the last applied command, or null"),
@@ -156,17 +158,29 @@ REQUIRED_STATE_FIELDS = (
 REQUIRED_SENSORS = ("q_cockpit_radps",)
 
 
+# A run: from a server start, ctl/reset or ctl/trim to the next one.  Its states, diags and events carry
+# its id, and seq counts from 0 within it, so a client never puts two runs on one timeline.
+RUN_ID_HEX_DIGITS = 16  # 64 random bits: no two runs anywhere share one
+
+
+def new_run_id() -> str:
+    return secrets.token_hex(RUN_ID_HEX_DIGITS // 2)
+
+
 def state_message(seq: int, status: str, cmd_id: int | None, wall_time_s: float,
-                  snapshot: dict[str, Any]) -> dict[str, Any]:
+                  snapshot: dict[str, Any], run_id: str = "") -> dict[str, Any]:
     """One `P/state` message: protocol envelope + the simulation snapshot (has `t`)."""
-    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id, "wall_time": wall_time_s}
+    msg = {"v": PROTOCOL_VERSION, "run_id": run_id, "seq": seq, "status": status, "cmd_id": cmd_id,
+           "wall_time": wall_time_s}
     msg.update(snapshot)
     return msg
 
 
-def event_message(kind: str, message: str, t_s: float, status: str, wall_time_s: float, **extra: Any) -> dict[str, Any]:
+def event_message(kind: str, message: str, t_s: float, status: str, wall_time_s: float, run_id: str = "",
+                  **extra: Any) -> dict[str, Any]:
     """One `P/event` message: what happened, for people and logs."""
-    msg = {"v": PROTOCOL_VERSION, "kind": kind, "message": message, "t": t_s, "status": status, "wall_time": wall_time_s}
+    msg = {"v": PROTOCOL_VERSION, "run_id": run_id, "kind": kind, "message": message, "t": t_s, "status": status,
+           "wall_time": wall_time_s}
     msg.update(extra)
     return msg
 
@@ -204,6 +218,7 @@ def reply_error(error: str) -> dict[str, Any]:
 # since the previous diag message unless "total".
 DIAG_FIELDS = (
     ("v", "1", "protocol version"),
+    ("run_id", "", "the current run's id (as in the states)"),
     ("t", "s", "simulation time"),
     ("uptime_s", "s", "wall time since the server started"),
     ("status", "", "server status"),
@@ -218,7 +233,7 @@ DIAG_FIELDS = (
     ("late_events", "1", "total times sim fell more than 5 ms behind wall (caught up or overrun)"),
     ("work_us", "us", "loop work per step in the window: {p50, p99, max, n}"),
     ("steps", "1", "total steps"),
-    ("states_published", "1", "total state messages"),
+    ("states_published", "1", "total state messages, all runs"),
     ("cmds_received", "1", "total command payloads taken from the network"),
     ("cmds_accepted", "1", "total commands applied"),
     ("cmds_rejected", "1", "total rejected commands by reason: {reason: count}"),

@@ -119,7 +119,12 @@ class Controls:
         return P.reply_ok(steps=done, state=self.publisher.last_state)
 
     def _restarted(self, kind: str, message: str) -> None:
+        """A new run: its first state (seq 0) and the reset/trimmed event carry the new run_id."""
+        previous = self.publisher.new_run()
         notices = self.supervisor.restarted(kind, message)
+        for n in notices:
+            if n.kind == kind:
+                n.extra["previous_run_id"] = previous
         self.pacer.anchor()
         self.publisher.announce(notices)
 
@@ -133,6 +138,7 @@ class Controls:
         rate_hz = 1.0 / sim.dt
         return P.reply_ok(
             v=P.PROTOCOL_VERSION,
+            run_id=self.publisher.run_id,
             name=self.keys.name,
             prefix=self.keys.prefix,
             vehicle=v.name,

@@ -96,16 +96,23 @@ class Publisher:
         self.wall = wall
         self.limiter = limiter or EventLimiter()
         self.sinks: Sinks | None = None
-        self.seq = 0
+        self.run_id = P.new_run_id()
+        self.seq = 0  # within the run
+        self.published = 0  # states, all runs
         self.last_state: dict[str, Any] | None = None
         self.since_state = 0  # steps since the last published state
+
+    def new_run(self) -> str:
+        """A new run (ctl/reset, ctl/trim): a new id, seq from 0. Returns the previous id."""
+        previous, self.run_id, self.seq = self.run_id, P.new_run_id(), 0
+        return previous
 
     def state(self) -> dict[str, Any] | None:
         """Publish the current state; never a NaN (a non-finite field diverges)."""
         sup = self.supervisor
         self.since_state = 0
         wall_time = self.wall()  # lets a client tell what had been published by a given moment
-        msg = P.state_message(self.seq, sup.status, sup.cmd_id, wall_time, self.sim.snapshot())
+        msg = P.state_message(self.seq, sup.status, sup.cmd_id, wall_time, self.sim.snapshot(), self.run_id)
         try:
             payload = P.encode_state(msg)
         except P.NonFiniteError as e:
@@ -115,10 +122,11 @@ class Publisher:
                 self.announce(sup.diverge(f"non-finite value in {e.path}", variable=e.path, publish_state=False))
             if self.last_state is None:
                 return None
-            msg = {**self.last_state, "seq": self.seq, "status": sup.status, "wall_time": wall_time}
+            msg = {**self.last_state, "run_id": self.run_id, "seq": self.seq, "status": sup.status, "wall_time": wall_time}
             payload = P.encode_state(msg)
         (self.sinks.state_lockstep if sup.paused else self.sinks.state).put(payload)
         self.seq += 1
+        self.published += 1
         self.last_state = msg
         return msg
 
@@ -136,11 +144,11 @@ class Publisher:
         if suppressed:
             extra["suppressed_before"] = suppressed
         status = self.supervisor.status
-        msg = P.event_message(kind, message, self.sim.t, status, self.wall(), **extra)
+        msg = P.event_message(kind, message, self.sim.t, status, self.wall(), self.run_id, **extra)
         try:
             self.sinks.event.put(P.encode(msg))
         except P.NonFiniteError:  # a message about a NaN must not carry one
-            self.sinks.event.put(P.encode(P.event_message(kind, message, 0.0, status, self.wall())))
+            self.sinks.event.put(P.encode(P.event_message(kind, message, 0.0, status, self.wall(), self.run_id)))
         if kind != P.EVENT_CMD_REJECTED:
             self.log(f"[{self.name}] {kind}: {message}")
 

@@ -30,11 +30,12 @@ class Reports:
         self._overruns_reported = 0
         self._slipped_reported = 0.0
 
-    def diag(self, states_published: int) -> dict[str, Any]:
+    def diag(self, states_published: int, run_id: str) -> dict[str, Any]:
         rate, span, max_drift = self.rate.window(self.total_steps)
         c = self.pacer.counters
         sup = self.supervisor
         return P.diag_message(
+            run_id=run_id,
             t=self.sim.t,
             uptime_s=self.clock() - self.t_start,
             status=sup.status,

@@ -106,7 +106,7 @@ class SimServer:
             self.queries.serve()
             now = time.perf_counter()
             if now >= next_diag:
-                pub.diag(self.reports.diag(pub.seq))
+                pub.diag(self.reports.diag(pub.published, pub.run_id))
                 if not sup.paced:
                     pub.state()  # heartbeat: late joiners see a paused/frozen state too
                 next_diag = max(next_diag + DIAG_PERIOD_S, now)
