@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from flexflight.clients import rerun_log
-from flexflight.clients.rerun_log import read_scalars
+from flexflight.clients.record import rrdfile
+from flexflight.clients.record.rrdfile import read_scalars
 from flexflight.server.soak import StallProbes
 from tests.conftest import REPO
 from tests.test_record_server import has_footer, start_recorder
@@ -100,7 +100,7 @@ def test_twenty_random_sigkills_lose_at_most_100ms(server_process, tmp_path):
                     os.killpg(rec.pid, signal.SIGKILL)
             assert rec.returncode == -signal.SIGKILL
             t_pub = published.at(wall)
-            end, size = rerun_log.complete_length(out)
+            end, size = rrdfile.complete_length(out)
             torn += end < size  # a kill inside a write: that frame is dropped, nothing else
             t_last, n, t_first = last_whole_state_t(out)  # the rerun-sdk reader reads it (whole frames)
             where.append(f"kill {i} after {nap:.2f} s: file t {t_first:.3f}..{t_last:.3f}, published {t_pub:.3f}")
@@ -108,7 +108,7 @@ def test_twenty_random_sigkills_lose_at_most_100ms(server_process, tmp_path):
             rows.append(n)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                with rerun_log.readable(out) as whole:
+                with rrdfile.readable(out) as whole:
                     assert rr.chunk.RrdReader(whole).recordings()
             assert not [p.name for p in tmp_path.iterdir() if p.name.endswith(".part")]  # no stray archive files
     raw = np.array([loss for _, loss in kills]) * 1e3

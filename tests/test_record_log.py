@@ -15,8 +15,10 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from flexflight.clients import rerun_log
-from flexflight.clients.rerun_log import Outline, StateLogger, entity_paths, read_scalars
+from flexflight.clients.record import columns, layout, rrdfile
+from flexflight.clients.record.layout import Outline
+from flexflight.clients.record.logger import StateLogger
+from flexflight.clients.record.rrdfile import entity_paths, read_scalars
 from flexflight.server.vehicle import load_vehicle
 
 N_MODES = 4
@@ -61,7 +63,7 @@ def paced_clock(dt: float = 1e-3):
 
 def record(path, states, **kw) -> StateLogger:
     rec = rr.RecordingStream("flexflight-test", recording_id=f"test-{os.getpid()}-{time.monotonic_ns()}")
-    rec.set_sinks(rr.FileSink(str(path)), default_blueprint=rerun_log.blueprint(N_MODES, 20.0, True))
+    rec.set_sinks(rr.FileSink(str(path)), default_blueprint=layout.blueprint(N_MODES, 20.0, True))
     logger = StateLogger(rec, outline=outline_with_shapes(), **kw)
     logger.log_static({"vehicle": "test"})
     for s in states:
@@ -167,7 +169,7 @@ KILL_SCRIPT = textwrap.dedent("""
     import sys, time, rerun as rr
     sys.path.insert(0, {root!r})
     from tests.test_record_log import make_state
-    from flexflight.clients.rerun_log import StateLogger
+    from flexflight.clients.record.logger import StateLogger
     rec = rr.RecordingStream("flexflight-test", recording_id="killed")
     rec.set_sinks(rr.FileSink(sys.argv[1]))
     logger = StateLogger(rec, flush_period_s=0.05)
@@ -202,7 +204,7 @@ def test_sigkill_leaves_readable_file_and_repair(tmp_path):
     assert len(t) > 500
     np.testing.assert_allclose(np.diff(t), 1e-3, atol=1e-9)  # contiguous, nothing lost mid-file
     fixed = tmp_path / "fixed.rrd"
-    rerun_log.repair(path, fixed)
+    rrdfile.repair(path, fixed)
     assert rr.chunk.RrdReader(str(fixed)).store() is not None  # has a footer/manifest now
     t2, _ = read_scalars(fixed)["flight/airspeed"]
     np.testing.assert_array_equal(t2, t)
@@ -240,7 +242,7 @@ def test_torn_last_frame_is_dropped_and_repaired(tmp_path):
     record(path, [make_state(k) for k in range(1000)], clock=paced_clock())  # chunks as for a 1 kHz stream
     full = read_scalars(path)["flight/airspeed"][0]
     data = path.read_bytes()
-    end, size = rerun_log.complete_length(path)
+    end, size = rrdfile.complete_length(path)
     assert end == size
     torn = tmp_path / "torn.rrd"
     frames, pos = [], 12  # frame starts (12-byte file header, 16-byte frame headers)
@@ -249,13 +251,13 @@ def test_torn_last_frame_is_dropped_and_repaired(tmp_path):
         pos += 16 + int.from_bytes(data[pos + 8:pos + 16], "little")
     cut = frames[len(frames) // 2] + 100  # inside a frame in the middle of the data
     torn.write_bytes(data[:cut])
-    end, size = rerun_log.complete_length(torn)
+    end, size = rrdfile.complete_length(torn)
     assert end < size
     t = read_scalars(torn)["flight/airspeed"][0]
     assert 0 < len(t) < len(full)
     np.testing.assert_array_equal(t, full[: len(t)])  # a prefix of the data, nothing invented
     fixed = tmp_path / "fixed.rrd"
-    assert "torn last frame" in rerun_log.repair(torn, fixed)
+    assert "torn last frame" in rrdfile.repair(torn, fixed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         reader = rr.chunk.RrdReader(str(fixed))
@@ -263,27 +265,18 @@ def test_torn_last_frame_is_dropped_and_repaired(tmp_path):
     np.testing.assert_array_equal(read_scalars(fixed)["flight/airspeed"][0], t)
 
 
-def test_fast_scalar_columns_match_the_sdk_path(tmp_path):
-    """The logger's own Scalars column / sim_time index give the chunks `rr.Scalars.columns` + `rr.TimeColumn` give."""
+def test_sim_time_index_is_exact_to_the_nanosecond(tmp_path):
+    """0.003 s is 3000000 ns on the timeline, not 2999999 (a float duration would be truncated)."""
     path = tmp_path / "cols.rrd"
     rec = rr.RecordingStream("flexflight-test", recording_id="cols")
     rec.set_sinks(rr.FileSink(str(path)))
-    t = np.arange(40) * 1e-3  # 0.003 s etc.: rr.TimeColumn truncates those to ...999 ns, ours round
-    values = np.random.default_rng(1).normal(size=(40, 3))
-    rec.send_columns("sdk", indexes=[rr.TimeColumn(rerun_log.TIMELINE, duration=np.rint(t * 1e9).astype("timedelta64[ns]"))],
-                     columns=rr.Scalars.columns(scalars=values))
-    rec.send_columns("ours", indexes=[rerun_log._SimTimes(t)], columns=[rerun_log._scalars_column(values)])
+    t = np.arange(40) * 1e-3
+    rec.send_columns("ours", indexes=[columns.sim_times(t)], columns=rr.Scalars.columns(scalars=np.ones((40, 1))))
     rec.disconnect()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        batches = {c.entity_path: c.to_record_batch() for c in rr.chunk.RrdReader(str(path)).stream()
-                   if c.entity_path in ("/sdk", "/ours")}
-    sdk, ours = batches["/sdk"], batches["/ours"]
-    for name in (rerun_log.TIMELINE, "Scalars:scalars"):
-        assert sdk.schema.field(name).type == ours.schema.field(name).type, name
-        assert sdk.schema.field(name).metadata == ours.schema.field(name).metadata, name
-        assert sdk.column(name).equals(ours.column(name)), name
-    np.testing.assert_array_equal(ours.column(rerun_log.TIMELINE).cast("int64").to_numpy(), np.arange(40) * 1_000_000)
+        ours = next(c.to_record_batch() for c in rr.chunk.RrdReader(str(path)).stream() if c.entity_path == "/ours")
+    np.testing.assert_array_equal(ours.column(layout.TIMELINE).cast("int64").to_numpy(), np.arange(40) * 1_000_000)
 
 
 def test_fast_elastic_columns_match_the_sdk_path():
@@ -291,9 +284,9 @@ def test_fast_elastic_columns_match_the_sdk_path():
     rows, lines = 7, 5
     segs = np.random.default_rng(2).normal(size=(rows, lines, 2, 3))
     sdk = list(rr.LineStrips3D.columns(strips=segs.reshape(-1, 2, 3),
-                                       colors=np.broadcast_to(rerun_log._ELASTIC_RGBA, (rows * lines, 4))
+                                       colors=np.broadcast_to(layout.ELASTIC_RGBA, (rows * lines, 4))
                                        ).partition([lines] * rows))
-    ours = rerun_log._elastic_columns(segs)
+    ours = columns.elastic_columns(segs)
     assert len(ours) == len(sdk) == 2
     for a, b in zip(ours, sdk):
         assert a.component_descriptor() == b.component_descriptor()
@@ -306,7 +299,7 @@ def test_fast_elastic_columns_match_the_sdk_path():
 def test_archive_gets_the_same_rows_in_big_chunks(tmp_path):
     """With an archive stream: the same scalars (NaN states dropped there too), a footer, ~100x fewer chunks."""
     wal, arch = tmp_path / "wal.rrd", tmp_path / "archive.rrd"
-    bp = rerun_log.blueprint(N_MODES, 20.0, True)
+    bp = layout.blueprint(N_MODES, 20.0, True)
     rec = rr.RecordingStream("flexflight-test", recording_id="arch")
     rec.set_sinks(rr.FileSink(str(wal), write_footer=False), default_blueprint=bp)
     archive = rr.RecordingStream("flexflight-test", recording_id="arch")

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from flexflight.clients.rerun_log import read_scalars
+from flexflight.clients.record.rrdfile import read_scalars
 from tests.test_record_server import finish, has_footer, start_recorder
 
 pytestmark = pytest.mark.timeout(240)

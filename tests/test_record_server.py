@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from flexflight.clients.rerun_log import entity_paths, read_scalars
+from flexflight.clients.record.rrdfile import entity_paths, read_scalars
 from tests.conftest import REPO, free_port
 
 pytestmark = pytest.mark.timeout(180)

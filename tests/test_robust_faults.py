@@ -223,7 +223,7 @@ def tight_vehicle(tmp_path) -> str:
 
 
 def test_divergence_from_the_vehicle_envelope_freezes_without_nan_anywhere(server_process, tmp_path):
-    from flexflight.clients.rerun_log import read_scalars
+    from flexflight.clients.record.rrdfile import read_scalars
 
     srv = server_process("--vehicle", tight_vehicle(tmp_path), name="envelope")
     out = tmp_path / "diverged.rrd"

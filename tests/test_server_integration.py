@@ -21,8 +21,8 @@ pytestmark = pytest.mark.timeout(120)
 
 
 def without_seq(state: dict) -> dict:
-    """What must repeat exactly: all but the message counter, the command ids and the publication time."""
-    return {k: v for k, v in state.items() if k not in ("seq", "cmd_id", "wall_time")}
+    """What must repeat exactly: all but the run and message counter, the command ids and the publication time."""
+    return {k: v for k, v in state.items() if k not in ("run_id", "seq", "cmd_id", "wall_time")}
 
 
 @pytest.fixture(scope="module")

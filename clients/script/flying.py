@@ -33,6 +33,15 @@ class Run:
         self.stopped: str | None = None
         self.dt = 0.0  # sim time between published states
         self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
+        self.run_id: str | None = None  # the server's run this maneuver flies in; another one is an error
+
+    def check_run(self, state: dict) -> None:
+        """A state of another run: the server restarted, or someone reset or re-trimmed it, mid-maneuver."""
+        other = state.get("run_id")
+        if self.run_id is not None and other is not None and other != self.run_id:
+            raise RunError(f"the server began a new run mid-maneuver (run_id {self.run_id} -> {other}: restarted, "
+                           f"reset or re-trimmed) at t={state.get('t', float('nan')):.3f} s; nothing of the new run "
+                           "is mixed in: fly the maneuver again")
 
     def command_at(self, tau: float) -> dict[str, float]:
         return {k: float(v[0]) for k, v in self.maneuver.commands([tau], self.trim).items()}
@@ -56,6 +65,7 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
         raise RunError("server is diverged: reset it (or drop --no-reset)")
     states.drain()
     run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
+    run.run_id = start_state.get("run_id")
     run.states.append(start_state)
     run.dt = dt
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
@@ -96,6 +106,7 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
         run.cmd_values.append(cmd)
         reply = client.control("step", {"n": per_cmd})
         state = reply["state"]
+        run.check_run(state)
         if state.get("cmd_id") != cmd_id:
             run.cmd_unconfirmed += 1
         run.states.append(state)  # the stream has it too; _collect dedups by seq
@@ -111,6 +122,7 @@ def _fly_realtime(client, run: Run, states) -> None:
     next_wall = time.monotonic()
     while True:
         latest = states.latest
+        run.check_run(latest)
         tau = float(latest["t"]) - run.t0
         if tau >= m.duration_s:
             return
@@ -140,6 +152,8 @@ def _collect(run: Run, states, last_seq: int | None) -> None:
     deadline = time.monotonic() + (2.0 if last_seq is not None else 0.2)
     while time.monotonic() < deadline and (last_seq is None or stream_max < last_seq):
         for s in states.drain():
+            if run.run_id is not None and s.get("run_id", run.run_id) != run.run_id:
+                continue  # another run's (seq and t restart with a run): never mixed in
             stream_max = max(stream_max, s["seq"])
             if run.t0 <= s["t"] <= t_end:
                 got.setdefault(s["seq"], s)

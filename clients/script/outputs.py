@@ -37,7 +37,7 @@ def table(run: Run) -> dict[str, np.ndarray]:
     cols["tau"] = t - run.t0
     for name in names:
         vals = [r.get(name) for r in rows]
-        if name == "status":
+        if name in ("status", "run_id"):
             cols[name] = np.array(vals, dtype=str)
         elif name == "cmd_id":
             cols[name] = np.array([-1 if v is None else v for v in vals], dtype=np.int64)
