@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -55,10 +56,15 @@ class Seen:
 
 
 def recording_of(path) -> tuple[str, str]:
-    """(application id, recording id) of an .rrd's recording."""
+    """(application id, recording id) of an .rrd's recording; its name must say vehicle, run and start time."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        store = rr.chunk.RrdReader(str(path)).recordings()[0]
+        reader = rr.chunk.RrdReader(str(path))
+        store = reader.recordings()[0]
+        names = [row["RecordingInfo:name"][0] for c in reader.stream() if c.entity_path == "/__properties"
+                 for row in c.to_record_batch().to_pylist() if row.get("RecordingInfo:name")]
+    assert len(names) == 1, names
+    assert re.fullmatch(rf"waszak_schmidt_b1 run {store.recording_id} \d{{4}}-\d\d-\d\d \d\d:\d\d:\d\dZ", names[0]), names
     return store.application_id, store.recording_id
 
 
