@@ -15,9 +15,9 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "check": ("flexflight.server.vehicle.check_cmd", "validate a vehicle file and print a summary"),
     "analyze": ("flexflight.server.analysis.analyze_cmd", "Table 7 comparison: trim, linearize, reduce, poles/zeros"),
-    "bench": ("flexflight.server.bench_core", "benchmark the jitted RK4 core (prints figures)"),
+    "bench": ("flexflight.server.devtools.bench_core", "benchmark the jitted RK4 core (prints figures)"),
     "serve": ("flexflight.server.serve_cmd", "run the real-time simulation server over zenoh"),
-    "bench-server": ("flexflight.server.bench_server", "benchmark the running server loop over zenoh (prints figures)"),
+    "bench-server": ("flexflight.server.devtools.bench_server", "benchmark the running server loop over zenoh (prints figures)"),
     "pilot": ("flexflight.clients.pilot", "pilot station: joystick/keyboard to commands"),
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),

@@ -13,7 +13,7 @@ import pytest
 
 from flexflight.clients import pilot
 from flexflight.clients import pilot_mapping as PM
-from tests.conftest import REPO
+from tests.helpers import REPO, spawn_cli
 
 pytestmark = pytest.mark.timeout(120)
 os.environ["SDL_VIDEODRIVER"] = "dummy"
@@ -65,10 +65,8 @@ def test_station_flies_server_with_injected_axes(server_process, tmp_path):
 
 def test_cli_headless_sigint(server_process, tmp_path):
     srv = server_process(name="pilotcli")
-    proc = subprocess.Popen([sys.executable, "-m", "flexflight.server.cli", "pilot", *srv.cli_args(), "--headless",
-                             "--inject", "1=-0.3", "--screenshot", str(tmp_path / "p.png")],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = spawn_cli("pilot", *srv.cli_args(), "--headless", "--inject", "1=-0.3", "--screenshot",
+                     str(tmp_path / "p.png"), stderr=subprocess.STDOUT)
     try:
         line = proc.stdout.readline()
         assert "flexflight pilot: flying" in line, line + proc.stdout.read()
@@ -84,7 +82,7 @@ def test_cli_headless_sigint(server_process, tmp_path):
 
 
 def test_cli_no_server(tmp_path):
-    from tests.conftest import free_port
+    from tests.helpers import free_port
 
     p = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "pilot", "--headless", "--connect",
                         f"tcp/127.0.0.1:{free_port()}", "--name", "x", "--timeout", "1"],

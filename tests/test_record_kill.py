@@ -29,8 +29,8 @@ import rerun as rr
 
 from flexflight.clients import rerun_log
 from flexflight.clients.rerun_log import read_scalars
-from flexflight.server.soak import StallProbes
-from tests.conftest import REPO
+from flexflight.server.devtools.probes import StallProbes
+from tests.helpers import REPO
 from tests.test_record_server import has_footer, start_recorder
 
 pytestmark = pytest.mark.timeout(240)

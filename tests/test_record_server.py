@@ -15,16 +15,14 @@ import pytest
 import rerun as rr
 
 from flexflight.clients.rerun_log import entity_paths, read_scalars
-from tests.conftest import REPO, free_port
+from tests.helpers import REPO, free_port, spawn_cli
 
 pytestmark = pytest.mark.timeout(180)
 
 
 def start_recorder(srv, out, *extra) -> subprocess.Popen:
     """`flexflight record` in its own process; returns once it is subscribed."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "flexflight.server.cli", "record", *srv.cli_args(), "--out", str(out), *extra],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = spawn_cli("record", *srv.cli_args(), "--out", str(out), *extra, stderr=subprocess.STDOUT)
     line = proc.stdout.readline()
     assert line.startswith("recording "), line + proc.stdout.read()
     return proc

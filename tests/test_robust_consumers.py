@@ -25,8 +25,8 @@ import time
 import pytest
 
 from flexflight.server import protocol as P
-from flexflight.server.soak import DiagLog, StallProbe
-from tests.conftest import REPO, kill_group
+from flexflight.server.devtools.probes import DiagLog, StallProbe
+from tests.helpers import REPO, kill_group
 
 pytestmark = pytest.mark.timeout(240)
 CONSUMER_RCVBUF = 4096

@@ -22,8 +22,8 @@ import pytest
 
 from flexflight.clients.client import ControlError
 from flexflight.server import protocol as P
-from flexflight.server.soak import StallProbes
-from tests.conftest import REPO, all_finite, free_port, kill_group
+from flexflight.server.devtools.probes import StallProbes
+from tests.helpers import REPO, all_finite, free_port, kill_group, spawn_cli
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -62,10 +62,8 @@ class NoNaNWatch:
 def pilot_process(srv, pilot_id: str, *extra: str) -> subprocess.Popen:
     """`flexflight pilot` headless with a fixed stick, as its own process; returns once it flies."""
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "flexflight.server.cli", "pilot", *srv.cli_args(), "--headless", "--inject", "1=0.2",
-         "--id", pilot_id, *extra],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True, env=env)
+    proc = spawn_cli("pilot", *srv.cli_args(), "--headless", "--inject", "1=0.2", "--id", pilot_id, *extra,
+                     stderr=subprocess.STDOUT, env=env)
     line = proc.stdout.readline()
     if "flexflight pilot: flying" not in line:
         proc.kill()

@@ -17,8 +17,8 @@ import zenoh
 
 from flexflight.clients.client import ControlError
 from flexflight.server import protocol as P
-from flexflight.server.soak import DiagLog, StallProbe
-from tests.conftest import REPO, all_finite
+from flexflight.server.devtools.probes import DiagLog, StallProbe
+from tests.helpers import REPO, all_finite
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from flexflight.clients import maneuvers as M
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 pytestmark = pytest.mark.timeout(180)
 DOUBLET = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
@@ -94,7 +94,7 @@ def test_bad_file_and_no_server(tmp_path):
     p = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "script", str(f)], cwd=REPO, capture_output=True,
                        text=True, timeout=60)
     assert p.returncode == 2 and "explicit unit" in p.stderr
-    from tests.conftest import free_port
+    from tests.helpers import free_port
 
     p = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "script", str(DOUBLET), "--connect",
                         f"tcp/127.0.0.1:{free_port()}", "--name", "x", "--timeout", "1"],

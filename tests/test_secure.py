@@ -27,7 +27,7 @@ import zenoh
 from flexflight.clients.client import ClientError, ControlError
 from flexflight.server import gen_secure_config as G
 from flexflight.server import protocol as P
-from tests.conftest import REPO, free_port, start_server
+from tests.helpers import REPO, free_port, start_server
 
 pytestmark = pytest.mark.timeout(90)
 

@@ -16,7 +16,7 @@ import zenoh
 from flexflight.server import gen_secure_config as G
 from flexflight.server import protocol as P
 from flexflight.server import security as S
-from tests.conftest import REPO, free_port
+from tests.helpers import REPO, free_port
 
 pytestmark = pytest.mark.timeout(60)
 

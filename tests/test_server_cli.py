@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from flexflight.server import serve_cmd
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 
 def run_serve(*argv: str) -> int:

@@ -18,7 +18,7 @@ import time
 
 import pytest
 
-from tests.conftest import REPO, start_server
+from tests.helpers import REPO, start_server
 
 DOCKERFILE = REPO / "Dockerfile"
 pytestmark = pytest.mark.timeout(180)

@@ -4,7 +4,7 @@ import json
 import re
 
 from flexflight.server import protocol as P
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 DOC = (REPO / "docs" / "protocol.md").read_text()
 

@@ -14,7 +14,7 @@ import pytest
 
 from flexflight.clients.client import ControlError
 from flexflight.server import protocol as P
-from tests.conftest import all_finite
+from tests.helpers import all_finite
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -280,7 +280,7 @@ def test_fast_and_scaled_clocks(server_process):
 
 
 def test_zenoh_config_file(server_process, tmp_path):
-    from tests.conftest import free_port
+    from tests.helpers import free_port
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     cfg = tmp_path / "zenoh.json5"
@@ -292,7 +292,7 @@ def test_zenoh_config_file(server_process, tmp_path):
 
 def test_discovery_and_clear_error_when_no_server():
     from flexflight.clients.client import Client, ServerNotFound
-    from tests.conftest import free_port
+    from tests.helpers import free_port
 
     with pytest.raises(ServerNotFound, match="flexflight serve"):
         Client(connect=[f"tcp/127.0.0.1:{free_port()}"], timeout_s=0.5)

@@ -1,7 +1,7 @@
 """Soak test: the real server at 1 kHz for minutes, with a recorder and a scripted client attached.
 
-    python -m flexflight.server.soak --minutes 10            # the documented long run (docs/reliability.md)
-    python -m flexflight.server.soak --seconds 60 --json soak.json
+    python -m flexflight.server.devtools.soak --minutes 10            # the documented long run (docs/reliability.md)
+    python -m flexflight.server.devtools.soak --seconds 60 --json soak.json
 
 Starts, each in its own process and on a free loopback port: `flexflight
 serve` (realtime, --rate), `flexflight record --out` for the whole run,
@@ -34,7 +34,6 @@ import glob
 import json
 import os
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -44,164 +43,14 @@ import time
 import uuid
 from pathlib import Path
 
-SOURCE_ROOT = Path(__file__).resolve().parents[1]
+from flexflight.server.devtools.probes import PROBE_WORK_S, StallProbe
+from flexflight.server.devtools.procs import free_port, spawn_logged, stop_process
+
+SOURCE_ROOT = Path(__file__).resolve().parents[2]
 MAX_CATCHUP_S = 0.1  # the server's default catch-up bound
 RSS_GROWTH_LIMIT_PCT = 5.0
 LOCK_TOLERANCE_S = 0.1
 PROBE_STALL_S = 0.02  # a probe wake-up this late marks a platform stall
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _popen(argv: list[str], log_path: Path, **kw) -> subprocess.Popen:
-    with open(log_path, "wb") as log:
-        return subprocess.Popen(argv, cwd=SOURCE_ROOT, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True, **kw)
-
-
-def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 20.0) -> int:
-    if proc.poll() is None:
-        try:
-            proc.send_signal(sig)
-            return proc.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-    return proc.wait(timeout_s)
-
-
-# ---------------------------------------------------------------- tools for the reliability tests
-PROBE_WORK_S = 1e-4  # the probe's work per tick: about the server loop's duty cycle at 1 kHz
-
-
-def stall_probe_child(period_s: float = 1e-3, threshold_s: float = 0.005, work_s: float = 0.0,
-                      cpu: int | None = None) -> None:
-    """A 1 kHz sleep loop (with work_s of busy work per tick) until SIGTERM; then prints,
-    as JSON, every wake-up later than threshold_s as [time.monotonic(), lateness_s]
-    (CLOCK_MONOTONIC: comparable across processes).  cpu: run on that CPU only
-    (this VM also stalls one virtual CPU at a time: a probe sees its own CPU's)."""
-    if cpu is not None:
-        os.sched_setaffinity(0, {cpu})
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    late: list[list[float]] = []
-    now = time.monotonic
-    next_t = now() + period_s
-    print("ready", flush=True)
-    while not stop:
-        d = next_t - now()
-        if d > 0:
-            time.sleep(d)
-        t = now()
-        if t - next_t > threshold_s:
-            late.append([next_t, t - next_t])
-        while now() - t < work_s:
-            pass
-        next_t = max(next_t + period_s, t)  # no catch-up burst: each stall counts once
-    print(json.dumps(late), flush=True)
-
-
-class StallProbe:
-    """The platform's own stalls while a test measures something (a separate process).
-
-        with StallProbe() as probe:
-            ...
-        probe.stalls(t0, t1, over_s=0.1)   # late wake-ups beyond 100 ms between monotonic t0 and t1
-    """
-
-    def __init__(self, work_s: float = 0.0, cpu: int | None = None) -> None:
-        self.work_s = work_s
-        self.cpu = cpu
-        self.late: list[tuple[float, float]] = []
-        self._proc: subprocess.Popen | None = None
-
-    def __enter__(self) -> "StallProbe":
-        code = f"from flexflight.server.soak import stall_probe_child; stall_probe_child(work_s={self.work_s!r}, cpu={self.cpu!r})"
-        self._proc = subprocess.Popen([sys.executable, "-c", code],
-                                      cwd=SOURCE_ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                      start_new_session=True)
-        self._proc.stdout.readline()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        proc = self._proc
-        try:
-            proc.send_signal(signal.SIGTERM)
-            out, _ = proc.communicate(timeout=20)
-            self.late = [(t, d) for t, d in json.loads(out.strip().splitlines()[-1])]
-        except Exception:  # noqa: BLE001 - a probe failure must not hide the test's own result
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-
-    def stalls(self, t0: float, t1: float, over_s: float = 0.1) -> list[float]:
-        """Lateness of every wake-up in [t0, t1] beyond over_s."""
-        return [d for t, d in self.late if t0 <= t + d and t <= t1 and d > over_s]
-
-
-class StallProbes:
-    """One StallProbe pinned to each CPU this process may use (the VM stalls one CPU at a time too).
-
-        with StallProbes() as probes:
-            ...
-        probes.stalls(t0, t1, over_s=0.02)   # late wake-ups on any CPU
-        probes.stalled_s(t0, t1)             # stall time in [t0, t1] on the worse CPU
-    """
-
-    def __init__(self, work_s: float = 0.0) -> None:
-        self.probes = [StallProbe(work_s, cpu=cpu) for cpu in sorted(os.sched_getaffinity(0))]
-
-    def __enter__(self) -> "StallProbes":
-        for i, probe in enumerate(self.probes):
-            try:
-                probe.__enter__()
-            except BaseException:
-                for started in self.probes[:i]:
-                    started.__exit__(None, None, None)
-                raise
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for probe in self.probes:
-            probe.__exit__(*exc)
-
-    def stalls(self, t0: float, t1: float, over_s: float = 0.1) -> list[float]:
-        return sorted(d for probe in self.probes for d in probe.stalls(t0, t1, over_s))
-
-    def stalled_s(self, t0: float, t1: float) -> float:
-        """The larger per-CPU sum of late wake-ups (beyond the probe's 5 ms threshold) overlapping [t0, t1]."""
-        return max(sum(d for t, d in probe.late if t0 <= t + d and t <= t1) for probe in self.probes)
-
-
-class DiagLog:
-    """Every diag message of a server with its arrival time (time.monotonic)."""
-
-    def __init__(self, client) -> None:
-        self.items: list[tuple[float, dict]] = []
-        client.subscribe_diag(callback=lambda d: self.items.append((time.monotonic(), d)))
-
-    def wait_count(self, n: int, timeout_s: float = 15.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while len(self.items) < n:
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"only {len(self.items)} diag messages within {timeout_s:g} s")
-            time.sleep(0.02)
-
-    def next_after(self, k: int, timeout_s: float = 15.0) -> int:
-        """Index of the first message after index k (waits for it)."""
-        self.wait_count(k + 2, timeout_s)
-        return k + 1
-
-    def rate(self, i: int, j: int) -> float:
-        """Steps per wall second of the server between diag messages i and j."""
-        (_, a), (_, b) = self.items[i], self.items[j]
-        return (b["steps"] - a["steps"]) / (b["uptime_s"] - a["uptime_s"])
-
-    def delta(self, i: int, j: int, field: str):
-        return self.items[j][1][field] - self.items[i][1][field]
 
 
 def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = None, server_args: tuple[str, ...] = (),
@@ -214,12 +63,12 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
     py = sys.executable
     work = Path(workdir or tempfile.mkdtemp(prefix="flexflight-soak-"))
     work.mkdir(parents=True, exist_ok=True)
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     prefix, name = f"soak-{uuid.uuid4().hex[:8]}", "soak"
     conn = ["--connect", endpoint, "--prefix", prefix, "--name", name]
     cli = [py, "-m", "flexflight.server.cli"]
-    server = _popen([*cli, "serve", "--listen", endpoint, "--prefix", prefix, "--name", name, "--rate", str(rate_hz),
-                     *server_args], work / "server.log")
+    server = spawn_logged([*cli, "serve", "--listen", endpoint, "--prefix", prefix, "--name", name, "--rate", str(rate_hz),
+                           *server_args], work / "server.log")
     procs: list[subprocess.Popen] = [server]
     diags: list[dict] = []
     events: dict[str, int] = {}
@@ -242,7 +91,7 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
                     overrun_events.append((e["wall_time"] - clock_offset, e.get("slipped_s", 0.0), e.get("new", 1)))
 
             client.subscribe_events(callback=on_event)
-            recorder = _popen([*cli, "record", *conn, "--out", str(work / "soak.rrd"), "--quiet"], work / "record.log")
+            recorder = spawn_logged([*cli, "record", *conn, "--out", str(work / "soak.rrd"), "--quiet"], work / "record.log")
             procs.append(recorder)
             probe = StallProbe(work_s=PROBE_WORK_S).__enter__()
             procs.append(probe._proc)
@@ -258,10 +107,10 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
                     m = maneuvers[i % len(maneuvers)]
                     argv = [*cli, "script", m, *conn, "--clock", "realtime", "--quiet", "--out", str(work / f"script_{i}")]
                     started = time.monotonic()
-                    proc = _popen(argv, work / f"script_{i}.log")
+                    proc = spawn_logged(argv, work / f"script_{i}.log")
                     while proc.poll() is None:
                         if stop.is_set() or time.monotonic() > t_end + 5.0:
-                            _stop(proc)
+                            stop_process(proc)
                             break
                         time.sleep(0.1)
                     scripts.append({"maneuver": Path(m).stem, "rc": proc.wait(), "wall_s": time.monotonic() - started,
@@ -291,10 +140,10 @@ def run_soak(seconds: float, *, rate_hz: float = 1000.0, workdir: str | None = N
             flyer.join(30.0)
             probe.__exit__(None, None, None)
             t_probe_end = time.monotonic()
-            recorder_rc = _stop(recorder)
+            recorder_rc = stop_process(recorder)
         finally:
             client.close()
-        server_rc = _stop(server, signal.SIGTERM)
+        server_rc = stop_process(server, signal.SIGTERM)
     finally:
         stop.set()
         for p in procs:
@@ -450,7 +299,7 @@ def report(f: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m flexflight.server.soak", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m flexflight.server.devtools.soak", description=__doc__.splitlines()[0])
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--minutes", type=float, help="run length in minutes (the documented run: 10)")
     g.add_argument("--seconds", type=float, help="run length in seconds (CI: 60)")

@@ -22,7 +22,6 @@ import argparse
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -31,8 +30,10 @@ import uuid
 
 import numpy as np
 
+from flexflight.server.devtools.procs import free_port
+
 # Child processes run this very source tree, whatever `flexflight` is installed.
-SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 TARGET_RATE_TOL = 1e-3  # achieved rate equals --rate to 0.1 %
 TARGET_CMD_P50_S = 2e-3
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------ baseline
 def _run_baseline(seconds: float) -> dict:
-    code = f"from flexflight.server.bench_server import baseline_child; baseline_child({seconds!r})"
+    code = f"from flexflight.server.devtools.probes import baseline_child; baseline_child({seconds!r})"
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=SOURCE_ROOT, capture_output=True, text=True, timeout=seconds * 3 + 30
     )
@@ -75,92 +76,11 @@ def _run_baseline(seconds: float) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def probe_child(seconds: float) -> None:
-    """A bare 1 kHz sleep loop beside the server: how late the platform wakes a
-    process up at the same time (stalls it suffers are the machine's, not ours)."""
-    now = time.perf_counter
-    late = []
-    t0 = now()
-    k = 1
-    while now() - t0 < seconds:
-        due = t0 + k * 1e-3
-        d = due - now()
-        if d > 0:
-            time.sleep(d)
-        late.append(now() - due)
-        k = max(k + 1, int((now() - t0) / 1e-3))  # no catch-up burst: measure each wake-up
-    a = np.array(late)
-    print(json.dumps({
-        "probe_s": seconds,
-        "probe_late_p50_ms": float(np.percentile(a, 50) * 1e3),
-        "probe_late_p99_ms": float(np.percentile(a, 99) * 1e3),
-        "probe_late_max_ms": float(a.max() * 1e3),
-        "probe_late_over_5ms": int(_excursions(a, 5e-3)),
-        "probe_late_over_100ms": int(_excursions(a, 0.1)),
-    }))
-
-
-def _excursions(late: np.ndarray, threshold: float) -> int:
-    """Number of separate episodes above threshold."""
-    above = late > threshold
-    return int(np.sum(above[1:] & ~above[:-1]) + (1 if above.size and above[0] else 0))
-
-
-def baseline_child(seconds: float) -> None:
-    """Spin loop (perf_counter gaps) for half the time, 1 kHz sleep loop for the rest."""
-    now = time.perf_counter
-    half = seconds / 2
-    gaps = []
-    t_end = now() + half
-    last = now()
-    while last < t_end:
-        t = now()
-        gap = t - last
-        if gap > 50e-6:  # only stalls are interesting; keeps the list small
-            gaps.append(gap)
-        last = t
-    late = []
-    period = 1e-3
-    t0 = now()
-    k = 1
-    while now() - t0 < half:
-        due = t0 + k * period
-        d = due - now()
-        if d > 0:
-            time.sleep(d)
-        late.append(now() - due)
-        k += 1
-    gaps_a = np.array(gaps) if gaps else np.zeros(1)
-    late_a = np.array(late)
-    print(
-        json.dumps(
-            {
-                "spin_s": half,
-                "spin_stalls_over_0p5ms": int((gaps_a > 0.5e-3).sum()),
-                "spin_stalls_over_1ms": int((gaps_a > 1e-3).sum()),
-                "spin_stalls_over_5ms": int((gaps_a > 5e-3).sum()),
-                "spin_stalls_over_100ms": int((gaps_a > 0.1).sum()),
-                "spin_max_stall_ms": float(gaps_a.max() * 1e3),
-                "sleep_1khz_s": half,
-                "sleep_late_p50_ms": float(np.percentile(late_a, 50) * 1e3),
-                "sleep_late_p99_ms": float(np.percentile(late_a, 99) * 1e3),
-                "sleep_late_max_ms": float(late_a.max() * 1e3),
-            }
-        )
-    )
-
-
 # ------------------------------------------------------------------ server run
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _run_server_bench(args: argparse.Namespace) -> dict:
     from flexflight.clients.client import Client
 
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     prefix, name = f"bench-{uuid.uuid4().hex[:6]}", "bench"
     argv = [sys.executable, "-m", "flexflight.server.cli", "serve", "--listen", endpoint, "--prefix", prefix, "--name", name,
             "--rate", str(args.rate), "--publish-every", str(args.publish_every)]
@@ -227,7 +147,7 @@ def _measure(client, args, t_launch: float) -> dict:
     time.sleep(1.5)  # let start-up transients (first diag window, JIT-free but cold caches) pass
 
     probe = subprocess.Popen(
-        [sys.executable, "-c", f"from flexflight.server.bench_server import probe_child; probe_child({args.duration + 1.0!r})"],
+        [sys.executable, "-c", f"from flexflight.server.devtools.probes import probe_child; probe_child({args.duration + 1.0!r})"],
         cwd=SOURCE_ROOT, stdout=subprocess.PIPE, text=True,
     )
     recording.set()
