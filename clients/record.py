@@ -202,13 +202,19 @@ class _ArchiveFile:
             os.close(fd)
 
     def _link(self) -> bool:
-        import ctypes
+        """Give the unnamed file its name: linkat(/proc/self/fd/N, AT_SYMLINK_FOLLOW).
 
+        os.link calls linkat (not link, which would not follow the /proc
+        link) only when given a dir fd, hence src_dir_fd.
+        """
         try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            at_fdcwd, at_symlink_follow = -100, 0x400
-            return libc.linkat(at_fdcwd, self.path.encode(), at_fdcwd, str(self._part).encode(), at_symlink_follow) == 0
-        except (OSError, AttributeError):
+            proc_fds = os.open("/proc/self/fd", os.O_RDONLY | os.O_DIRECTORY)
+            try:
+                os.link(str(self.fd), self._part, src_dir_fd=proc_fds, follow_symlinks=True)
+            finally:
+                os.close(proc_fds)
+            return True
+        except OSError:
             return False
 
     def commit(self) -> None:
