@@ -146,14 +146,9 @@ def test_generator_refuses_to_overwrite_without_force(tmp_path, capsys):
     assert G.run(parser.parse_args(["--out", str(tmp_path / "t"), "--tls", "--listen", "tcp/127.0.0.1:7447"])) == 2
 
 
-@pytest.mark.parametrize("backend", ["cryptography", "openssl"])
-def test_tls_certificates_from_each_backend_work_with_zenoh(tmp_path, backend):
-    try:
-        G.pick_backend(backend)
-    except G.GenerateError as e:
-        pytest.skip(str(e))
+def test_tls_certificates_work_with_zenoh(tmp_path):
     endpoint = f"tls/127.0.0.1:{free_port()}"
-    G.generate(tmp_path, KEYS, [endpoint], tls=True, tls_backend=backend)
+    G.generate(tmp_path, KEYS, [endpoint], tls=True)
     for name in G.TLS_FILES:
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == (0o600 if name.endswith("-key.pem") else 0o644), name
     if shutil.which("openssl"):
