@@ -30,8 +30,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from flexflight.server.vehicle.keyed import KeyedError
+from flexflight.server.vehicle.strict_yaml import located, read_yaml
 from flexflight.server.vehicle.units import UnitError, factor, split_quantity
 
 MAX_DURATION_S = 3600.0
@@ -198,20 +199,20 @@ def parse(data: dict, source: str = "<maneuver>") -> Maneuver:
         raise ManeuverError(f"{source}: expected a mapping with 'segments'")
     unknown = set(data) - {"name", "clock", "command_rate", "settle", "segments", "description"}
     if unknown:
-        raise ManeuverError(f"{source}: unknown keys {sorted(unknown)}")
+        raise ManeuverError(f"{located(source, data, sorted(unknown)[0])}: unknown keys {sorted(unknown)}")
     clock = data.get("clock", "lockstep")
     if clock not in CLOCKS:
-        raise ManeuverError(f"{source}: clock must be one of {CLOCKS}, got {clock!r}")
-    rate = _frequency_hz(data.get("command_rate", "100 Hz"), f"{source}: command_rate")
+        raise ManeuverError(f"{located(source, data, 'clock')}: clock must be one of {CLOCKS}, got {clock!r}")
+    rate = _frequency_hz(data.get("command_rate", "100 Hz"), f"{located(source, data, 'command_rate')}: command_rate")
     if not 0 < rate <= 1000:
-        raise ManeuverError(f"{source}: command_rate must be in (0, 1000] Hz")
+        raise ManeuverError(f"{located(source, data, 'command_rate')}: command_rate must be in (0, 1000] Hz")
     raw = data.get("segments")
     if not isinstance(raw, list) or not raw:
-        raise ManeuverError(f"{source}: 'segments' must be a non-empty list")
-    t = _time(data.get("settle", 0), f"{source}: settle")
+        raise ManeuverError(f"{located(source, data, 'segments')}: 'segments' must be a non-empty list")
+    t = _time(data.get("settle", 0), f"{located(source, data, 'settle')}: settle")
     segments = []
     for i, seg in enumerate(raw):
-        where = f"{source}: segments[{i}]"
+        where = f"{located(source, raw, i)}: segments[{i}]"
         if not isinstance(seg, dict) or "type" not in seg:
             raise ManeuverError(f"{where}: expected a mapping with 'type' (one of {', '.join(SEGMENT_TYPES)})")
         kind = str(seg["type"]).replace("-", "")
@@ -259,9 +260,7 @@ def parse(data: dict, source: str = "<maneuver>") -> Maneuver:
 def load(path: str | Path) -> Maneuver:
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise ManeuverError(f"cannot read {path}: {e}") from None
-    except yaml.YAMLError as e:
-        raise ManeuverError(f"{path}: invalid YAML: {e}") from None
+        data = read_yaml(path)
+    except KeyedError as e:
+        raise ManeuverError(str(e)) from None
     return parse(data, str(path))

@@ -26,8 +26,8 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import yaml
-
+from flexflight.server.vehicle.keyed import KeyedError
+from flexflight.server.vehicle.strict_yaml import read_yaml
 from flexflight.server.vehicle.units import UnitError, factor, split_quantity
 
 
@@ -110,6 +110,8 @@ def _axis_map(d: dict, base: AxisMap, where: str) -> AxisMap:
     if unknown:
         raise MappingError(f"{where}: unknown keys {sorted(unknown)}")
     m = replace(base, **{k: d[k] for k in ("axis", "invert", "deadband", "expo") if k in d})
+    if not isinstance(m.invert, bool):  # "false" is a true string
+        raise MappingError(f"{where}.invert: true or false, got {m.invert!r}")
     if not isinstance(m.axis, int) or m.axis < 0:
         raise MappingError(f"{where}.axis: a joystick axis number >= 0, got {m.axis!r}")
     if not 0.0 <= float(m.deadband) < 1.0:
@@ -141,9 +143,9 @@ def parse(data: dict | None, base: Mapping | None = None, where: str = "mapping"
 
 def load(path: str | Path, base: Mapping | None = None) -> Mapping:
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise MappingError(f"cannot read mapping {path}: {e}") from None
+        data = read_yaml(path)
+    except KeyedError as e:
+        raise MappingError(str(e)) from None
     return parse(data, base, str(path))
 
 

@@ -90,3 +90,14 @@ def test_sweep_frequency(spacing):
 def test_validation_messages(seg, message):
     with pytest.raises(M.ManeuverError, match=message):
         one(seg)
+
+
+def test_file_errors_name_the_line(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("name: x\nsegments:\n  - {type: hold, duration: 1 s}\n  - type: step\n    channel: rudder\n"
+                    "    amplitude: 1 deg\n    duration: 1 s\n")
+    with pytest.raises(M.ManeuverError, match=r"m\.yaml:4: segments\[1\]: channel must be one of"):
+        M.load(path)
+    path.write_text("name: x\nname: y\nsegments: []\n")
+    with pytest.raises(M.ManeuverError, match=r"m\.yaml:2: name: given twice \(first at line 1\)"):
+        M.load(path)

@@ -97,3 +97,13 @@ def test_keyboard_pitch_springs_back():
     assert v == pytest.approx(0.04)
     assert kb.update(False, False, 0.02) == 0.0
     assert kb.update(False, True, 0.02) == pytest.approx(-0.04)
+
+
+def test_mapping_file_refuses_a_flag_written_as_text(tmp_path):
+    path = tmp_path / "stick.yaml"
+    path.write_text('elevator:\n  axis: 1\n  invert: "false"\n')
+    with pytest.raises(PM.MappingError, match="invert: true or false"):
+        PM.load(path)
+    path.write_text("elevator: {axis: 1}\nelevator: {axis: 2}\n")
+    with pytest.raises(PM.MappingError, match=r"stick\.yaml:2: elevator: given twice"):
+        PM.load(path)

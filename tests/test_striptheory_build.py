@@ -1,6 +1,7 @@
 """Source validation (clear one-line errors), the mean-axes check, the force resolution and the CLI."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -163,7 +164,7 @@ def test_cli_prints_one_line_and_exits_nonzero_on_bad_source(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 1
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "bad.yaml: surfaces.wing.stations.s: stations must be sorted" in err
+    assert re.search(r"bad\.yaml:\d+: surfaces\.wing\.stations\.s: stations must be sorted", err), err
     assert not (tmp_path / "out.yaml").exists()
     src = free_free_source()
     src["controls"]["throttle"]["max"] = 2

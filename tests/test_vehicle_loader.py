@@ -127,4 +127,38 @@ def test_check_command_summary_and_error(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode != 0
     assert "Traceback" not in bad.stderr
-    assert re.search(r"broken\.yaml: reference\.area: unit 'ft' measures length", bad.stderr), bad.stderr
+    found = re.search(r"broken\.yaml:(\d+): reference\.area: unit 'ft' measures length", bad.stderr)
+    assert found, bad.stderr
+    assert path.read_text().splitlines()[int(found.group(1)) - 1].strip().startswith("area:")
+
+
+def _line(path: Path, text: str) -> int:
+    """1-based line of the first line of path that starts with text (after indentation)."""
+    return next(i + 1 for i, line in enumerate(path.read_text().splitlines()) if line.strip().startswith(text))
+
+
+@pytest.mark.parametrize("value", ['"false"', '"no"', "0", "1", "null"])
+def test_a_flag_of_the_wrong_type_is_refused_with_file_key_and_line(tmp_path, value):
+    path = tmp_path / "rigid.yaml"
+    path.write_text(TEXT.replace("    rigid: true", f"    rigid: {value}", 1))
+    assert path.read_text() != TEXT
+    with pytest.raises(VehicleError) as info:
+        load_vehicle(path, variant="C1")
+    e = info.value
+    assert e.key == "variants.C1.rigid" and "expected true or false" in e.problem
+    assert e.line == _line(path, "rigid:") and f"{path}:{e.line}: variants.C1.rigid" in str(e)
+
+
+def test_rigid_false_flies_the_modes(tmp_path):
+    path = tmp_path / "rigid.yaml"
+    path.write_text(TEXT.replace("    rigid: true", "    rigid: false", 1))
+    assert load_vehicle(path, variant="C1").n_modes == 4
+
+
+def test_a_key_given_twice_is_refused_with_both_lines(tmp_path):
+    path = tmp_path / "twice.yaml"
+    lines = TEXT.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("  chord:"))
+    path.write_text("\n".join(lines[:i + 1] + [lines[i]] + lines[i + 1:]) + "\n")
+    with pytest.raises(VehicleError, match=rf"twice.yaml:{i + 2}: chord: given twice \(first at line {i + 1}\)"):
+        load_vehicle(path)

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from flexflight.server.vehicle import units
+from flexflight.server.vehicle import strict_yaml
 from flexflight.server.vehicle.keyed import KeyedError, KeyedSection
 
 FORMAT = "flexflight-strip-source/1"
@@ -169,19 +169,7 @@ class Source:
 
 
 def read_yaml(path: Path) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(path, "", f"cannot read file: {exc.strerror or exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SourceError(path, "", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
-    if not isinstance(data, dict):
-        raise SourceError(path, "", "expected a mapping at the top level")
-    return data
+    return strict_yaml.read_yaml(path, SourceError)
 
 
 def load_source(path: Path | str, data: dict | None = None) -> Source:

@@ -1,7 +1,8 @@
 """Strict reading of YAML mappings with units: the shared core of every data-file reader.
 
-A `KeyedSection` knows its file and key path, so each problem becomes one
-error naming the file, the key and the problem; keys nobody read are
+A `KeyedSection` knows its file and key path (and, for data read by
+strict_yaml, the line of each key), so each problem becomes one error naming
+the file, the line, the key and the problem; keys nobody read are
 rejected by `finish` (a typo must not silently zero a coefficient).
 Subclasses choose the error type, extra units and the wording of shape errors.
 """
@@ -18,11 +19,12 @@ from flexflight.server.vehicle import units
 
 
 class KeyedError(ValueError):
-    """A data file is unusable: names the file, the key and the problem."""
+    """A data file is unusable: names the file, the line when known, the key and the problem."""
 
-    def __init__(self, file: Path | str, key: str, problem: str):
-        self.file, self.key, self.problem = str(file), key, problem
-        super().__init__(f"{file}: {key or '(top level)'}: {problem}")
+    def __init__(self, file: Path | str, key: str, problem: str, line: int | None = None):
+        self.file, self.key, self.problem, self.line = str(file), key, problem, line
+        where = f"{file}:{line}" if line is not None else f"{file}"
+        super().__init__(f"{where}: {key or '(top level)'}: {problem}")
 
 
 def shape_text(shape: tuple) -> str:
@@ -51,7 +53,10 @@ class KeyedSection:
         return f"{self.key}.{name}" if self.key and name else (self.key or name)
 
     def fail(self, name: str, problem: str):
-        raise self.error(self.file, self.path(name), problem)
+        data = getattr(self, "data", None)
+        lines = getattr(data, "lines", None) or {}
+        line = lines.get(name, getattr(data, "line", None))
+        raise self.error(self.file, self.path(name), problem, line=line)
 
     def has(self, name: str) -> bool:
         return name in self.data

@@ -11,13 +11,13 @@ import re
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from flexflight.server.core.atmosphere import G0
 from flexflight.server.core.params import ROW_NAMES_RIGID
 from flexflight.server.vehicle import units
 from flexflight.server.vehicle.shipped import DEFAULT_VEHICLE, VEHICLES_DIR, vehicle_path
 from flexflight.server.vehicle.keyed import KeyedError, KeyedSection, shape_text
+from flexflight.server.vehicle.strict_yaml import LineDict, line_of, read_yaml
 from flexflight.server.vehicle.model import (
     RATE_TERMS_RIGID,
     STATIC_TERMS_RIGID,
@@ -52,33 +52,20 @@ def _locate(ref: Path | str) -> Path:
 
 
 def available_variants(path: Path | str) -> tuple[str, ...]:
-    data = _read_yaml(_locate(path))
+    data = read_yaml(_locate(path), VehicleError)
     return tuple((data.get("variants") or {}).keys())
 
 
-def _read_yaml(path: Path) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise VehicleError(path, "", f"cannot read file: {exc.strerror or exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise VehicleError(path, "", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
-    if not isinstance(data, dict):
-        raise VehicleError(path, "", "expected a mapping at the top level")
-    return data
-
-
 def _merge(base: dict, override: dict) -> dict:
+    """base with override's keys replaced (mappings merged key by key); lines follow the override."""
     merged = copy.deepcopy(base)
     for key, value in override.items():
         if isinstance(value, dict) and isinstance(merged.get(key), dict):
             merged[key] = _merge(merged[key], value)
         else:
             merged[key] = copy.deepcopy(value)
+        if isinstance(merged, LineDict) and line_of(override, key) is not None:
+            merged.lines[key] = line_of(override, key)
     return merged
 
 
@@ -91,7 +78,7 @@ def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = 
     frequency_scale: multiply every in vacuo modal frequency (a stiffness knob).
     """
     path = _locate(path)
-    data = _read_yaml(path)
+    data = read_yaml(path, VehicleError)
     top = Section(path, data)
     if top.text("format") != FORMAT:
         top.fail("format", f"unsupported format {data['format']!r}, expected {FORMAT!r}")
@@ -109,7 +96,7 @@ def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = 
             raise VehicleError(path, "variants", f"no variant {chosen!r}; the file has {list(variant_names) or 'none'}")
         var = Section(path, variants.data[chosen] or {}, f"variants.{chosen}")
         description = var.text("description", description)
-        rigid = bool(var.raw("rigid", False))
+        rigid = var.boolean("rigid", False)
         overrides = var.raw("modes", None)
         var.finish()
         if overrides is not None:
