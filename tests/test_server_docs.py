@@ -1,4 +1,4 @@
-"""docs/protocol.md defines what server/protocol.py defines, and its examples parse."""
+"""docs/protocol.md defines what server/protocol/ defines, and its examples parse."""
 
 import json
 import re
