@@ -33,7 +33,7 @@ import numpy as np
 
 from flexflight.server.vehicle.keyed import KeyedError
 from flexflight.server.vehicle.strict_yaml import located, read_yaml
-from flexflight.server.vehicle.units import UnitError, factor, split_quantity
+from flexflight.server.vehicle.units import si_value
 
 MAX_DURATION_S = 3600.0
 CHANNELS = {"elevator": "elevator_rad", "throttle": "throttle"}  # maneuver channel -> command wire name
@@ -140,47 +140,28 @@ class Maneuver:
 # ---------------------------------------------------------------- parsing
 
 
+def _si(value, dimension: str, where: str, missing: str, bare_ok: bool = False) -> float:
+    try:
+        return si_value(value, dimension, missing, bare_ok)
+    except ValueError as e:  # UnitError, or a magnitude that is not a number
+        raise ManeuverError(f"{where}: {e}") from None
+
+
 def _time(value, where: str) -> float:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(value, str):
-        try:
-            v, unit = split_quantity(value)
-            return v * factor(unit, "time")
-        except (UnitError, ValueError) as e:
-            raise ManeuverError(f"{where}: {e}") from None
-    raise ManeuverError(f"{where}: expected a time such as '2 s', got {value!r}")
+    return _si(value, "time", where, f"expected a time such as '2 s', got {value!r}", bare_ok=True)
 
 
 def _frequency_hz(value, where: str) -> float:
-    if not isinstance(value, str):
-        raise ManeuverError(f"{where}: a frequency needs a unit ('0.5 Hz' or '3 rad/s'), got {value!r}")
-    try:
-        v, unit = split_quantity(value)
-        return v * factor(unit, "angular_rate") / (2 * math.pi)
-    except (UnitError, ValueError) as e:
-        raise ManeuverError(f"{where}: {e}") from None
+    missing = f"a frequency needs a unit ('0.5 Hz' or '3 rad/s'), got {value!r}"
+    return _si(value, "angular_rate", where, missing) / (2 * math.pi)
 
 
 def _amplitude(value, channel: str, where: str) -> float:
     """An offset in SI: surfaces need an explicit angle unit; the throttle is a plain fraction."""
     if channel == "throttle":
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        if isinstance(value, str):
-            try:
-                v, unit = split_quantity(value)
-                return v * factor(unit, "dimensionless")
-            except (UnitError, ValueError) as e:
-                raise ManeuverError(f"{where}: {e}") from None
-        raise ManeuverError(f"{where}: throttle offsets are plain fractions such as 0.05, got {value!r}")
-    if not isinstance(value, str):
-        raise ManeuverError(f"{where}: {channel} offsets need an explicit unit ('1 deg' or '0.02 rad'), got {value!r}")
-    try:
-        v, unit = split_quantity(value)
-        return v * factor(unit, "angle")
-    except (UnitError, ValueError) as e:
-        raise ManeuverError(f"{where}: {e}") from None
+        missing = f"throttle offsets are plain fractions such as 0.05, got {value!r}"
+        return _si(value, "dimensionless", where, missing, bare_ok=True)
+    return _si(value, "angle", where, f"{channel} offsets need an explicit unit ('1 deg' or '0.02 rad'), got {value!r}")
 
 
 _KEYS = {

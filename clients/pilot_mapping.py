@@ -28,7 +28,7 @@ from pathlib import Path
 
 from flexflight.server.vehicle.keyed import KeyedError
 from flexflight.server.vehicle.strict_yaml import read_yaml
-from flexflight.server.vehicle.units import UnitError, factor, split_quantity
+from flexflight.server.vehicle.units import si_value
 
 
 class MappingError(ValueError):
@@ -96,12 +96,9 @@ class Mapping:
 
 
 def _angle(value, where: str) -> float:
-    if not isinstance(value, str):
-        raise MappingError(f"{where}: needs an explicit angle unit ('10 deg'), got {value!r}")
     try:
-        v, unit = split_quantity(value)
-        return v * factor(unit, "angle")
-    except (UnitError, ValueError) as e:
+        return si_value(value, "angle", f"needs an explicit angle unit ('10 deg'), got {value!r}")
+    except ValueError as e:
         raise MappingError(f"{where}: {e}") from None
 
 

@@ -100,22 +100,20 @@ def input_groups(controls) -> list[tuple[str, slice, tuple[str, ...], str]]:
     return groups
 
 
-def input_names(controls, actuated_only: bool = False) -> list[str]:
-    """Flat names such as 'elevator_rad', 'throttle', 'wind_body_mps.w'."""
-    names = []
-    for name, _, comps, _ in input_groups(controls):
+def input_table(controls, actuated_only: bool = False) -> list[tuple[str, str]]:
+    """(flat name, unit) of every input in vector order: 'elevator_rad', 'throttle', 'wind_body_mps.w', ..."""
+    table = []
+    for name, _, comps, unit in input_groups(controls):
         if not comps:
-            names.append(name)
+            table.append((name, unit))
         elif not actuated_only:
-            names += [f"{name}.{c}" for c in comps]
-    return names
+            table += [(f"{name}.{c}", unit) for c in comps]
+    return table
+
+
+def input_names(controls, actuated_only: bool = False) -> list[str]:
+    return [name for name, _ in input_table(controls, actuated_only)]
 
 
 def input_units(controls, actuated_only: bool = False) -> list[str]:
-    units = []
-    for _, _, comps, unit in input_groups(controls):
-        if not comps:
-            units.append(unit)
-        elif not actuated_only:
-            units += [unit] * len(comps)
-    return units
+    return [unit for _, unit in input_table(controls, actuated_only)]

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 from flexflight.server import protocol as P
 from flexflight.server.runtime.inbox import CommandInbox
@@ -13,20 +14,21 @@ from flexflight.server.runtime.supervisor import Notice, Supervisor
 DIAG_PERIOD_S = 1.0
 
 
+@dataclass
 class Reports:
-    def __init__(self, sim, pacer: Pacer, supervisor: Supervisor, inbox: CommandInbox, speed: float,
-                 clock=time.perf_counter):
-        self.sim = sim
-        self.pacer = pacer
-        self.supervisor = supervisor
-        self.inbox = inbox
-        self.speed = speed
-        self.clock = clock
-        self.rate_hz = 1.0 / sim.dt
-        self.total_steps = 0
-        self.work = WorkStats()
-        self.rate = RateMeter()
-        self.t_start = clock()
+    sim: Any
+    pacer: Pacer
+    supervisor: Supervisor
+    inbox: CommandInbox
+    speed: float
+    clock: Callable[[], float] = time.perf_counter
+    total_steps: int = 0
+    work: WorkStats = field(default_factory=WorkStats)
+    rate: RateMeter = field(default_factory=RateMeter)
+
+    def __post_init__(self) -> None:
+        self.rate_hz = 1.0 / self.sim.dt
+        self.t_start = self.clock()
         self._overruns_reported = 0
         self._slipped_reported = 0.0
 

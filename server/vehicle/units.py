@@ -78,3 +78,13 @@ def factor(unit: str, dimension: str) -> float:
             f"unit {unit!r} measures {found}, expected {dimension} (one of: {', '.join(units_of(dimension))})"
         )
     return scale
+
+
+def si_value(value, dimension: str, missing: str, bare_ok: bool = False) -> float:
+    """'VALUE UNIT' text in SI; a plain number only if bare_ok.  UnitError (`missing` when no unit is given)."""
+    if bare_ok and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if not isinstance(value, str):
+        raise UnitError(missing)
+    magnitude, unit = split_quantity(value)
+    return magnitude * factor(unit, dimension)
