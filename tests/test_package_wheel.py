@@ -81,6 +81,19 @@ def test_wheel_holds_one_package_with_its_data(installed):
         assert data in names, data
 
 
+def test_wheel_holds_every_subpackage_of_the_checkout(installed):
+    """pyproject.toml lists the packages by hand (the folders are mapped): a new subpackage must be listed."""
+    names = set(zipfile.ZipFile(installed["wheel"]).namelist())
+    roots = {"api": "flexflight", "server": "flexflight/server", "clients": "flexflight/clients"}
+    missing = []
+    for folder, target in roots.items():
+        for init in (REPO / folder).rglob("__init__.py"):
+            rel = init.relative_to(REPO / folder).as_posix()
+            if f"{target}/{rel}" not in names:
+                missing.append(f"{folder}/{rel}")
+    assert not missing, f"not in the wheel (add to [tool.setuptools] packages): {missing}"
+
+
 def test_imports_come_from_the_venv_not_the_checkout(installed):
     code = ("import flexflight, flexflight.server, importlib.util as u; print(flexflight.__file__); "
             "print(u.find_spec('server'), u.find_spec('clients'))")
