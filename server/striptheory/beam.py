@@ -400,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     from flexflight.server.striptheory.builder import dump_yaml
 
     parser = argparse.ArgumentParser(prog="python -m flexflight.server.striptheory.beam", description=__doc__.splitlines()[0])
-    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("-o", "--out", "--output", dest="output", type=Path, required=True)
     args = parser.parse_args(argv)
     src, _, modes = source_mapping()
     summary = ", ".join(f"{m.name} {m.omega / (2 * math.pi):.2f} Hz" for m in modes)
