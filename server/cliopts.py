@@ -99,7 +99,7 @@ def add_quantity(parser, name: str, dimension: str, default_unit: str, dest: str
         return stored
 
     parser.add_argument(name, type=kind(default_unit), dest=dest, metavar=f"VALUE[{default_unit}]",
-                        help=f"{help} (bare number: {default_unit})" if help else None, **kwargs)
+                        help=f"{help}; a bare number is in {default_unit}" if help else None, **kwargs)
     units = aliases if isinstance(aliases, dict) else {a: default_unit for a in aliases}
     for alias, unit in units.items():
         parser.add_argument(alias, type=kind(unit), dest=dest, help=argparse.SUPPRESS)

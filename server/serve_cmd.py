@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--paused", action="store_true", help="start paused (lockstep through ctl/step)")
     add_quantity(
         parser, "--cmd-timeout", "time", "s",
-        help="fall back to the trim controls (status fallback) when no valid command arrived for T s of sim time; "
+        help="fall back to the trim controls (status fallback) when no valid command arrived for this long in sim time; "
         "default: no timeout (the fallback then follows only the pilot's liveliness token)",
     )
     add_quantity(parser, "--altitude", "length", "m", dest="altitude_m", aliases=("--altitude-m",),
