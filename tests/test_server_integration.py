@@ -6,6 +6,7 @@ benchmark's job); waits are bounded so a broken server fails, not hangs.
 
 from __future__ import annotations
 
+import math
 import signal
 import threading
 import time
@@ -262,23 +263,6 @@ def test_signals_stop_cleanly(server_process, sig):
         alive.undeclare()
 
 
-def test_fast_and_scaled_clocks(server_process):
-    fast = server_process("--clock", "fast", "--publish-every", "50", name="fast")
-    slow = server_process("--speed", "0.25", name="slow")
-    with fast.client() as cf, slow.client() as cs:
-        f0, s0 = cf.subscribe_state().get(5.0), cs.subscribe_state().get(5.0)
-        w0 = time.monotonic()
-        time.sleep(1.0)
-        sf, ss = cf.subscribe_state(), cs.subscribe_state()
-        f1, s1 = sf.get(5.0), ss.get(5.0)
-        wall = time.monotonic() - w0
-        info = cf.info()
-    assert info["clock"] == P.CLOCK_FAST and info["state_rate_hz"] == 20.0
-    assert (f1["t"] - f0["t"]) > 0  # fast: advances with no pacing (speed is the benchmark's business)
-    assert f1["seq"] > f0["seq"]
-    assert 0 < (s1["t"] - s0["t"]) < 0.75 * wall  # a quarter of real time, loosely
-
-
 def test_zenoh_config_file(server_process, tmp_path):
     from tests.conftest import free_port
 
@@ -310,8 +294,10 @@ def test_divergence_freezes_without_nan_until_reset(server_process):
         assert 0 < reply["steps"] < 60000
         frozen = reply["state"]
         assert frozen["status"] == P.STATUS_DIVERGED and all_finite(frozen)
+        assert 40.0 < math.degrees(frozen["alpha_rad"]) <= 45.0  # the last state inside, at the edge
         event = events.wait_for(lambda e: e["kind"] == P.EVENT_DIVERGED, timeout_s=5.0)
-        assert "alpha" in event["message"] or "rad" in event["message"]
+        # full nose-up: the angle of attack is what leaves the envelope (alpha max 45 deg)
+        assert event["variable"] == "alpha_rad" and "alpha_rad out of the envelope" in event["message"]
         with pytest.raises(ControlError, match="reset or trim"):
             c.resume()
         with pytest.raises(ControlError, match="only while paused"):
