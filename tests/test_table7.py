@@ -1,7 +1,14 @@
-"""The paper's study vehicle reproduces Table 7 (issue 2, targets).
+"""The paper's study vehicle reproduces Table 7.
 
-Reference values: Waszak & Schmidt (1988) Table 7 as cleaned up in TABLES.md
-(server.analysis.table7.PAPER), and TABLES.md's trim values.
+Reference values: Waszak & Schmidt (1988) Table 7 (server.analysis.table7.PAPER,
+cells the scan garbled left out).  What is a prediction and what is not: the
+cockpit pitch-rate mode slopes were fitted to the C2 full-order gain and complex
+zeros, so those two C2 checks only confirm the fit; the C2 poles and every C3
+number are predictions (C3 shares no fitted value except the inferred mode-4
+C_eta_dot_4 entry, see the vehicle file's `inferred`).  The paper prints no trim
+values: the trim references come from an independent implementation of the
+same equations (nonlinear longitudinal model, thrust along body x through the
+CG), copied here.
 """
 
 import json
@@ -34,8 +41,9 @@ def _upper(roots):
 
 
 def test_trim_matches_tables_md():
-    # TABLES.md: C1 alpha 0.78 deg, elevator -6.10 deg, thrust 39,800 lb;
-    # C2 alpha 0.76, -6.58, eta = [0.586, 0.0427, -0.0549, -6e-6]; C3 alpha 0.20, -8.62.
+    # An independent implementation of the same equations trims at: C1 alpha 0.78 deg,
+    # elevator -6.10 deg, thrust 39,800 lb; C2 alpha 0.76, -6.58, eta = [0.586, 0.0427,
+    # -0.0549, -6e-6]; C3 alpha 0.20, -8.62 (the paper gives no trim values).
     expected = {"C1": (0.78, -6.10), "C2": (0.76, -6.58), "C3": (0.20, -8.62)}
     for config, (alpha, elevator) in expected.items():
         t = trim(load_vehicle(variant=config))
@@ -84,11 +92,30 @@ def _check_zeros(zpk, paper_zeros):
 
 @pytest.mark.parametrize("config, model", [("C1", "rigid"), ("C2", "full"), ("C3", "full")])
 def test_full_models_poles_zeros_gain(table, config, model):
+    # C2's gain and complex zeros are what the cockpit slopes were fitted to (a
+    # check of the fit); C1's and C3's gain and zeros, and every pole, are predictions.
     ours, paper = table[config][model], PAPER[config][model]
     assert ours.gain == pytest.approx(paper["gain"], rel=0.03)
     _check_poles(ours, paper)
     _check_zeros(ours, paper["zeros"])
     assert len(ours.poles) == (4 if config == "C1" else 12)
+
+
+def test_c3_elastic_damping_is_predicted_closely(table):
+    # C3 (in vacuo frequencies halved) is a prediction: nothing was fitted to it.
+    # Its elastic poles must match Table 7 far tighter than the general 10 %:
+    # within 3 % in zeta for modes 1-3 and to the printed digit (0.007 +- 0.0005)
+    # for mode 4, whose C_eta_dot_4 entry was inferred from its damping.
+    paper = [p for p in _upper(paper_roots(PAPER["C3"]["full"]["poles"])) if abs(p) > 5]
+    assert len(paper) == 4
+    for p in paper:
+        ours = _nearest(p, table["C3"]["full"].poles)
+        (z_ours, w_ours), (z_paper, w_paper) = R.damping_frequency(ours), R.damping_frequency(p)
+        assert w_ours == pytest.approx(w_paper, rel=0.005), (p, ours)
+        if abs(w_paper - 11.01) < 0.01:
+            assert z_ours == pytest.approx(z_paper, abs=0.0005), (p, ours)
+        else:
+            assert z_ours == pytest.approx(z_paper, rel=0.03), (p, ours)
 
 
 @pytest.mark.parametrize("config, model", [("C2", "residualized"), ("C2", "truncated"),
