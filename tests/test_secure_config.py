@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import stat
 import subprocess
@@ -151,6 +152,8 @@ def test_tls_certificates_from_each_backend_work_with_zenoh(tmp_path, backend):
     try:
         G.pick_backend(backend)
     except G.GenerateError as e:
+        if backend == "cryptography" and os.environ.get("CI"):
+            pytest.fail(f"{e}: CI installs .[dev], which pulls the tls extra")  # declared: never skipped in CI
         pytest.skip(str(e))
     endpoint = f"tls/127.0.0.1:{free_port()}"
     G.generate(tmp_path, KEYS, [endpoint], tls=True, tls_backend=backend)
