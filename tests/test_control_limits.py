@@ -14,6 +14,7 @@ import pytest
 
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import load_vehicle
+from tests.lockstep import send_confirmed
 from tests.vehicle_files import b1_file
 
 DEG = math.pi / 180
@@ -102,7 +103,7 @@ def test_over_the_wire_both_sides_of_every_limit(server_process, vehicle_path, v
             trim = c.step(1)["controls"]
             start = trim[wire]
             direction = 1.0 if side == "max" else -1.0
-            cmd_id = c.send_command(**{wire: command})
+            cmd_id = send_confirmed(c, **{wire: command})
             first = c.step(1)
             assert first["cmd_id"] == cmd_id
             assert first["controls"][wire] == pytest.approx(start + direction * rate * dt, abs=1e-12), (wire, side)
@@ -116,6 +117,6 @@ def test_over_the_wire_both_sides_of_every_limit(server_process, vehicle_path, v
             other = "throttle" if wire == "elevator_rad" else "elevator_rad"
             assert held[other] == trim[other]
             # and back: the rate limit the other way
-            c.send_command(**{wire: start})
+            send_confirmed(c, **{wire: start})
             back = c.step(1)["controls"][wire]
             assert back == pytest.approx(limit - direction * rate * dt, abs=1e-12), (wire, side, back)

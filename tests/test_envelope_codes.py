@@ -26,6 +26,7 @@ from flexflight.server.core.rk4 import actuate
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import load_vehicle
 from tests.conftest import all_finite
+from tests.lockstep import send_confirmed
 from tests.vehicle_files import b1_file
 
 MAX_STEPS = 20000
@@ -153,7 +154,7 @@ def test_over_the_wire_divergence_sends_the_event_and_replies_with_the_frozen_st
     with srv.client(timeout_s=30.0) as c:
         events = c.subscribe_events()
         c.reset()
-        cmd_id = c.send_command(**command_for(reference, reason))
+        cmd_id = send_confirmed(c, **command_for(reference, reason))
         with pytest.raises(ControlError, match="diverged") as err:
             c.step(MAX_STEPS, timeout_s=120.0)
         reply = err.value.reply

@@ -1,0 +1,118 @@
+# One-line bugs the tests must catch (tests/mutation/run.py plants each in a fresh copy).
+#
+#   name of the bug:
+#     file: path from the repository root
+#     replace: [exact text, found once in the file, "what it becomes"]
+#     tests: the pytest node ids that must fail (a list, or space-separated)
+#
+# Adding a feature that matters?  Add the bug that would break it, and the test that catches it.
+
+side-force gravity sign:
+  file: server/core/eom.py
+  replace: ["- rr * uu + g * sphi * cth", "- rr * uu - g * sphi * cth"]
+  tests: tests/test_physics_invariants.py
+
+actuator lower clamp removed:
+  file: server/core/rk4.py
+  replace: ["target = min(max(u_command[i], u_min[i]), u_max[i])", "target = min(u_command[i], u_max[i])"]
+  tests: tests/test_control_limits.py
+
+eta envelope bound disabled:
+  file: server/core/envelope.py
+  replace: ["if abs(x[S.ETA0 + i]) > bounds[ENV_ETA_ABS_MAX]:", "if False:"]
+  tests: tests/test_envelope_codes.py
+
+log sweep generated as a linear one:
+  file: clients/maneuvers.py
+  replace: ['if spacing == "linear" or math.isclose(f0, f1):', 'if spacing in ("linear", "log") or math.isclose(f0, f1):']
+  tests: tests/test_maneuver_signals.py
+
+modal damping scaled by 1.15:
+  file: server/vehicle/pack.py
+  replace: ["mode_zeta=c(vehicle.mode_zeta),", "mode_zeta=c(np.asarray(vehicle.mode_zeta) * 1.15),"]
+  tests: [tests/test_linear_reference.py, "tests/test_table7.py::test_c3_elastic_damping_is_predicted_closely"]
+
+pitching moment sign:
+  file: server/core/eom.py
+  replace: ["my = work[W_Q, P.ROW_M] +", "my = -work[W_Q, P.ROW_M] +"]
+  tests: tests/test_linear_reference.py
+
+alpha_dot term dropped from the generalized forces:
+  file: server/core/eom.py
+  replace: ["work[W_Q, r] += work[W_A_ALPHA_DOT, r] * alpha_dot + ", "work[W_Q, r] += 0.0 * alpha_dot + "]
+  tests: tests/test_linear_reference.py
+
+RK4 weights swapped (k3, k4):
+  file: server/core/rk4.py
+  replace: ["2.0 * k2[i] + 2.0 * k3[i] + k4[i]", "2.0 * k2[i] + k3[i] + 2.0 * k4[i]"]
+  tests: tests/test_physics_invariants.py
+
+atmosphere density exponent off by one:
+  file: server/core/atmosphere.py
+  replace: ["pressure = _P_BASE[i] * (temperature / t_base) ** (-G0 / (R_AIR * lapse))", "pressure = _P_BASE[i] * (temperature / t_base) ** (-G0 / (R_AIR * lapse) - 1.0)"]
+  tests: "tests/test_physics_invariants.py::test_atmosphere_density_against_1976_tables"
+
+actuator rate limit one-sided:
+  file: server/core/rk4.py
+  replace: ["delta = min(max(target - u_applied[i], -step), step)", "delta = min(target - u_applied[i], step)"]
+  tests: tests/test_control_limits.py
+
+thrust density lapse dropped:
+  file: server/core/eom.py
+  replace: ["(rho / RHO0) ** sc[P.S_THRUST_DENSITY_EXP]", "(rho / RHO0) ** 0.0"]
+  tests: "tests/test_physics_invariants.py::test_thrust_lapses_with_density_as_stated"
+
+pitch gyroscopic coupling sign:
+  file: server/core/eom.py
+  replace: ["- (rr * hx - pr * hz)", "+ (rr * hx - pr * hz)"]
+  tests: tests/test_physics_invariants.py
+
+yaw Euler rate multiplied by cos(theta):
+  file: server/core/eom.py
+  replace: ["xdot[S.PSI] = (qr * sphi + rr * cphi) / cth", "xdot[S.PSI] = (qr * sphi + rr * cphi) * cth"]
+  tests: tests/test_physics_invariants.py
+
+NED east velocity sign of a DCM term:
+  file: server/core/eom.py
+  replace: ["(sphi * sth * spsi + cphi * cpsi) * vv", "(sphi * sth * spsi - cphi * cpsi) * vv"]
+  tests: tests/test_physics_invariants.py
+
+centripetal q u term sign:
+  file: server/core/eom.py
+  replace: ["dw0 = fz / mass + qr * uu", "dw0 = fz / mass - qr * uu"]
+  tests: tests/test_physics_invariants.py
+
+modal stiffness omega instead of omega squared:
+  file: server/core/eom.py
+  replace: ["- om * om * eta", "- om * eta"]
+  tests: tests/test_physics_invariants.py
+
+beta envelope bound disabled:
+  file: server/core/envelope.py
+  replace: ["if beta < bounds[ENV_BETA_MIN] or beta > bounds[ENV_BETA_MAX]:", "if False:"]
+  tests: tests/test_envelope_codes.py
+
+altitude ceiling not checked:
+  file: server/core/envelope.py
+  replace: ["if altitude < bounds[ENV_ALTITUDE_MIN] or altitude > bounds[ENV_ALTITUDE_MAX]:", "if altitude < bounds[ENV_ALTITUDE_MIN]:"]
+  tests: tests/test_envelope_codes.py
+
+body-rate bound disabled:
+  file: server/core/envelope.py
+  replace: ["if abs(x[i]) > bounds[ENV_BODY_RATE_MAX]:", "if False:"]
+  tests: tests/test_envelope_codes.py
+
+non-finite state not detected:
+  file: server/core/envelope.py
+  replace: ["if not np.isfinite(x[i]):", "if False:"]
+  tests: tests/test_envelope_codes.py
+
+3-2-1-1 second pulse one unit short:
+  file: clients/maneuvers.py
+  replace: ["[x < 3 * u, x < 5 * u, x < 6 * u]", "[x < 3 * u, x < 4 * u, x < 6 * u]"]
+  tests: tests/test_maneuver_signals.py
+
+doublet switching early:
+  file: clients/maneuvers.py
+  replace: ["np.where(x < self.duration_s / 2, a, -a)", "np.where(x < self.duration_s / 2.2, a, -a)"]
+  tests: tests/test_maneuver_signals.py
