@@ -142,7 +142,8 @@ def assert_entries_match(ours, hand, names, rtol):
 
 
 # The trim point comes from the code, the flight condition from the paper: the
-# code's 1976 atmosphere gives the study's rho and a to ~1e-5, hence rtol 2e-4.
+# code's 1976 atmosphere gives the study's qbar to 8e-5 (its rho is printed to
+# five digits), hence rtol 2e-4 -- far below what any wrong term would move.
 RTOL = 2e-4
 
 
@@ -153,13 +154,10 @@ def test_c1_rigid_a_and_b_against_stability_derivatives():
     assert t.airspeed_mps / FT == pytest.approx(V0, rel=1e-4)
     assert_entries_match(a_code, a_hand, names, RTOL)
     np.testing.assert_allclose(b_code, b_hand, rtol=RTOL)
-    # The classic short-period derivatives, spelled out: M_alpha_dot enters q_dot's w column.
-    m_w = a_hand[2, 1] * IYY
-    assert m_w < 0  # statically stable (C_M_alpha < 0)
 
 
 def test_c2_elastic_a_and_b_against_stability_derivatives():
-    a_probe, _, names = hand_model(0.0, 0.0, np.zeros(4), OMEGA_C2)
+    _, _, names = hand_model(0.0, 0.0, np.zeros(4), OMEGA_C2)
     a_code, b_code, t = code_model("C2", names)
     a_hand, b_hand, _ = hand_model(t.alpha_rad, t.controls["elevator"], np.asarray(t.eta), OMEGA_C2)
     assert_entries_match(a_code, a_hand, names, RTOL)

@@ -15,12 +15,12 @@ side-force gravity sign:
 actuator lower clamp removed:
   file: server/core/rk4.py
   replace: ["target = min(max(u_command[i], u_min[i]), u_max[i])", "target = min(u_command[i], u_max[i])"]
-  tests: tests/test_control_limits.py
+  tests: tests/test_control_limits.py::test_in_process_clamp_and_rate_limit
 
 eta envelope bound disabled:
   file: server/core/envelope.py
   replace: ["if abs(x[S.ETA0 + i]) > bounds[ENV_ETA_ABS_MAX]:", "if False:"]
-  tests: tests/test_envelope_codes.py
+  tests: tests/test_envelope_codes.py::test_in_process_divergence_names_the_code_and_freezes_the_last_good_state
 
 log sweep generated as a linear one:
   file: clients/maneuvers.py
@@ -55,7 +55,7 @@ atmosphere density exponent off by one:
 actuator rate limit one-sided:
   file: server/core/rk4.py
   replace: ["delta = min(max(target - u_applied[i], -step), step)", "delta = min(target - u_applied[i], step)"]
-  tests: tests/test_control_limits.py
+  tests: tests/test_control_limits.py::test_in_process_clamp_and_rate_limit
 
 thrust density lapse dropped:
   file: server/core/eom.py
@@ -90,22 +90,22 @@ modal stiffness omega instead of omega squared:
 beta envelope bound disabled:
   file: server/core/envelope.py
   replace: ["if beta < bounds[ENV_BETA_MIN] or beta > bounds[ENV_BETA_MAX]:", "if False:"]
-  tests: tests/test_envelope_codes.py
+  tests: tests/test_envelope_codes.py::test_in_process_divergence_names_the_code_and_freezes_the_last_good_state
 
 altitude ceiling not checked:
   file: server/core/envelope.py
   replace: ["if altitude < bounds[ENV_ALTITUDE_MIN] or altitude > bounds[ENV_ALTITUDE_MAX]:", "if altitude < bounds[ENV_ALTITUDE_MIN]:"]
-  tests: tests/test_envelope_codes.py
+  tests: tests/test_envelope_codes.py::test_in_process_divergence_names_the_code_and_freezes_the_last_good_state
 
 body-rate bound disabled:
   file: server/core/envelope.py
   replace: ["if abs(x[i]) > bounds[ENV_BODY_RATE_MAX]:", "if False:"]
-  tests: tests/test_envelope_codes.py
+  tests: tests/test_envelope_codes.py::test_in_process_divergence_names_the_code_and_freezes_the_last_good_state
 
 non-finite state not detected:
   file: server/core/envelope.py
   replace: ["if not np.isfinite(x[i]):", "if False:"]
-  tests: tests/test_envelope_codes.py
+  tests: tests/test_envelope_codes.py::test_in_process_divergence_names_the_code_and_freezes_the_last_good_state
 
 3-2-1-1 second pulse one unit short:
   file: clients/maneuvers.py
