@@ -1,10 +1,10 @@
-"""docs/protocol.md defines what server/protocol.py defines, and its examples parse."""
+"""docs/protocol.md defines what server/protocol/ defines, and its examples parse."""
 
 import json
 import re
 
 from flexflight.server import protocol as P
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 DOC = (REPO / "docs" / "protocol.md").read_text()
 
