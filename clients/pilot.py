@@ -314,4 +314,4 @@ def run(args) -> int:
         finally:
             station.close()
 
-    return run_client("pilot", args, body, before=before)
+    return run_client("pilot", args, body, before=before, watch_server=True)

@@ -26,26 +26,45 @@ from flexflight.server import protocol as P
 
 
 class ServerPresence:
-    def __init__(self, session: zenoh.Session, keys: P.Keys, clock=time.monotonic):
+    def __init__(self, session: zenoh.Session, keys: P.Keys, clock=time.monotonic, on_change=None):
+        """on_change(alive: bool): called in zenoh's thread at each change (keep it short: a print)."""
         self.keys = keys
+        self._on_change = on_change
         self._clock = clock
         self._alive = threading.Event()
         self._lock = threading.Lock()
         self._changes: collections.deque = collections.deque()
         self.gone_count = 0  # times the token went
+        self._known = False  # seen either way yet
         self._sub = session.liveliness().declare_subscriber(keys.alive, self._on_sample, history=True)
+        # The history query can come back empty on a busy link: ask once more (a reply means it is up).
+        if not self._known:
+            try:
+                if any(r.ok is not None for r in session.liveliness().get(keys.alive, timeout=1.0)):
+                    self._note(True)
+            except zenoh.ZError:
+                pass
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        alive = sample.kind == zenoh.SampleKind.PUT
+        self._note(sample.kind == zenoh.SampleKind.PUT)
+
+    def _note(self, alive: bool) -> None:
         with self._lock:
-            if alive == self._alive.is_set():
-                return  # a repeat (history and live declaration both seen)
+            if self._known and alive == self._alive.is_set():
+                return  # a repeat (history, query and live declaration all seen)
+            first = not self._known
+            self._known = True
             if alive:
                 self._alive.set()
-            else:
+            else:  # also when never seen up: a token that goes was there
                 self._alive.clear()
                 self.gone_count += 1
+            if first and alive:
+                return  # up from the start: nothing to tell
             self._changes.append((alive, self._clock()))
+            back = alive and self.gone_count > 0
+        if self._on_change is not None and (back or not alive):
+            self._on_change(alive)
 
     @property
     def alive(self) -> bool:

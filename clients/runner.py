@@ -122,11 +122,13 @@ def guard(verb: str, body: Callable[[], int | None], stop: Stop | None = None) -
 
 
 def run_client(verb: str, args, body: Callable, *, interrupt: bool = False, wait: bool = True,
-               before: Callable[[], None] | None = None) -> int:
+               before: Callable[[], None] | None = None, watch_server: bool = False) -> int:
     """Connect as the connection flags say, then body(client, stop) -> exit code; always closes the client.
 
     before(): checks that need no server (flags, input files, output folders),
     run first so a usage error never waits for the connection timeout.
+    watch_server: say when the server goes away (its P/alive token) and when it is back
+    (clients/presence.py; `client.presence` for the body), for verbs that outlive a restart.
     """
     from flexflight.clients.connection import client_from_args
 
@@ -140,6 +142,14 @@ def run_client(verb: str, args, body: Callable, *, interrupt: bool = False, wait
         stop.connecting = True
         client = client_from_args(args, wait=wait)
         stop.connecting = False
+        if watch_server:
+            from flexflight.clients.presence import ServerPresence
+
+            def tell(alive: bool) -> None:
+                what = "is back" if alive else f"gone (its {client.keys.alive} token went): waiting for it to come back"
+                print(f"flexflight {verb}: server {client.keys.base} {what}", file=sys.stderr, flush=True)
+
+            client.presence = ServerPresence(client.session, client.keys, on_change=tell)
         return body(client, stop)
 
     try:

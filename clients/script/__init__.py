@@ -81,4 +81,4 @@ def run(args) -> int:
             return EXIT_INTERRUPTED
         return EXIT_OK if result.stopped is None else EXIT_STOPPED
 
-    return run_client("script", args, body, interrupt=True, before=before)
+    return run_client("script", args, body, interrupt=True, before=before, watch_server=True)
