@@ -103,6 +103,8 @@ def _record(args, client, say, stop) -> int:
     runs = RunRecorder(where, lambda: client.info(timeout_s=2.0), vehicle_arg=args.vehicle,
                        exaggeration=args.exaggerate, say=say,
                        logger_options={"flush_period_s": args.flush_ms / 1e3, "archive_period_s": args.archive_s})
+    info = client.info()
+    runs.begin(info.get("run_id", ""), info)  # the file and streams ready before the first state
     inbox = Inbox()
     # Everything so far (imports, SDK) lives for the whole run: out of the collector's way, so a full
     # collection (~30 ms here) never stalls the write-ahead flushes.

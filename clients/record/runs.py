@@ -93,14 +93,20 @@ class RunRecorder:
         return self.current.logger
 
     # ------------------------------------------------------------ runs
-    def _begin(self, run_id: str) -> None:
+    def begin(self, run_id: str, info: dict | None = None) -> None:
+        """Open the recording of run_id now (the recorder's start: ready before the first state arrives)."""
+        if self.current is not None:
+            self.end(f"the server began run {run_id or '?'}")
+        self._begin(run_id, info)
+
+    def _begin(self, run_id: str, info: dict | None = None) -> None:
         self._index += 1
         path = sinks.run_file(self.where.out, self._index) if self.where.out else None
         where = replace(self.where, out=path, spawn=self.where.spawn and self._index == 1)
         if self._index > 1 and self.where.spawn:
             where = replace(where, viewer_url=sinks.DEFAULT_VIEWER_URL)
         try:
-            self._info = self.info_source() or self._info
+            self._info = info or self.info_source() or self._info
         except Exception:  # noqa: BLE001 - a server just back may not answer yet: keep what we knew
             pass
         info = self._info
