@@ -279,6 +279,27 @@ def test_sim_time_index_is_exact_to_the_nanosecond(tmp_path):
     np.testing.assert_array_equal(ours.column(layout.TIMELINE).cast("int64").to_numpy(), np.arange(40) * 1_000_000)
 
 
+def test_fast_scalar_columns_match_the_sdk_path(tmp_path):
+    """The hand-built Scalars column gives the chunk `rr.Scalars.columns` gives."""
+    path = tmp_path / "scalars.rrd"
+    rec = rr.RecordingStream("flexflight-test", recording_id="scalars")
+    rec.set_sinks(rr.FileSink(str(path)))
+    t = np.arange(40) * 1e-3
+    values = np.random.default_rng(1).normal(size=(40, 3))
+    rec.send_columns("sdk", indexes=[columns.sim_times(t)], columns=rr.Scalars.columns(scalars=values))
+    rec.send_columns("ours", indexes=[columns.sim_times(t)], columns=[columns.scalars_column(values)])
+    rec.disconnect()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        batches = {c.entity_path: c.to_record_batch() for c in rr.chunk.RrdReader(str(path)).stream()
+                   if c.entity_path in ("/sdk", "/ours")}
+    sdk, ours = batches["/sdk"], batches["/ours"]
+    for name in (layout.TIMELINE, "Scalars:scalars"):
+        assert sdk.schema.field(name).type == ours.schema.field(name).type, name
+        assert sdk.schema.field(name).metadata == ours.schema.field(name).metadata, name
+        assert sdk.column(name).equals(ours.column(name)), name
+
+
 def test_fast_elastic_columns_match_the_sdk_path():
     """The logger's own LineStrips3D columns are exactly what `rr.LineStrips3D.columns(...).partition(...)` gives."""
     rows, lines = 7, 5

@@ -1,14 +1,19 @@
 """Rows as `send_columns` columns: rerun's public column APIs, hand-built Arrow where measured faster.
 
-Measured side by side in one run (tools: a memory recording, 2-core machine under load):
-time index and scalars, the public `rr.TimeColumn` (timedelta64, rounded to
-the ns: a float duration would be truncated, 0.003 s -> 2999999 ns) and
-`rr.Scalars.columns` cost the same as hand-built Arrow (25 rows: 66 vs 86 us;
-2000 rows: 179 vs 128 us), so they are used.  The elastic outline is not:
-`rr.LineStrips3D.columns(...).partition(...)` took 69 ms for 1500 rows of 40
-strips (an archive chunk) against 1.3 ms for the hand-built column below
-(2 rows: 265 vs 135 us), and a 69 ms call holds off the write-ahead flushes.
-tests/test_record_log.py checks the hand-built column equals the SDK's.
+Measured side by side, interleaved A/B in one run (memory recording, 25-row
+sends as the write-ahead flush makes, 2-core machine under load):
+
+* time index: the public `rr.TimeColumn` (timedelta64, rounded to the ns: a
+  float duration would be truncated, 0.003 s -> 2999999 ns) costs the same as
+  a hand-built Arrow column (median 38.9 vs 43.0 us per send): used.
+* scalars: `rr.Scalars.columns` made each send 2.3-3.9x slower than the
+  hand-built list<double> column below (p10 45 vs 19 us, median 989 vs 255 us
+  per send; ~45 entities per 25 ms flush), so the hand-built one stays.
+* elastic outline: `rr.LineStrips3D.columns(...).partition(...)` took 69 ms
+  for 1500 rows of 40 strips (an archive chunk) against 1.3 ms here (2 rows:
+  265 vs 135 us); a 69 ms call holds off the write-ahead flushes.
+
+tests/test_record_log.py checks each hand-built column equals the SDK's.
 """
 
 from __future__ import annotations
@@ -52,6 +57,18 @@ def _offsets(rows: int, per_row: int) -> pa.Array:
     return pa.array(np.arange(0, rows * per_row + 1, per_row, dtype=np.int32))
 
 
+_SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
+
+
+def scalars_column(values: np.ndarray) -> ArrowColumn:
+    """(rows, width) floats as the `Scalars:scalars` column (list<double> per row), as `rr.Scalars.columns` makes."""
+    # A copy, always: pa.array wraps a float64 buffer without copying, the SDK encodes it later on its own
+    # threads, and the logger reuses its row buffers (a view would be overwritten before it is written).
+    values = np.array(values, dtype=np.float64, order="C", copy=True)
+    rows, width = values.shape
+    return ArrowColumn(_SCALARS_DESCRIPTOR, pa.ListArray.from_arrays(_offsets(rows, width), pa.array(values.reshape(-1))))
+
+
 def elastic_columns(segs: np.ndarray) -> list[ArrowColumn]:
     """(rows, lines, 2, 3) segments as `LineStrips3D` strips + colours, one batch of `lines` strips per row."""
     rows, lines = segs.shape[:2]
@@ -66,8 +83,7 @@ def elastic_columns(segs: np.ndarray) -> list[ArrowColumn]:
 def send(rec: rr.RecordingStream, entity: str, kind: str, times: rr.TimeColumn, arrays: tuple) -> None:
     """One `send_columns` of `kind` rows: the same call for the write-ahead and archive streams."""
     if kind == "scalars":
-        # A copy: the logger reuses its row buffers, and the SDK encodes later on its own threads.
-        cols = rr.Scalars.columns(scalars=np.array(arrays[0], dtype=np.float64, copy=True))
+        cols = [scalars_column(arrays[0])]
     elif kind == "pose":
         cols = rr.Transform3D.columns(translation=arrays[0], quaternion=arrays[1])
     elif kind == "elastic":

@@ -104,17 +104,18 @@ def _record(args, client, say, stop) -> int:
                        exaggeration=args.exaggerate, say=say,
                        logger_options={"flush_period_s": args.flush_ms / 1e3, "archive_period_s": args.archive_s})
     info = client.info()
-    runs.begin(info.get("run_id", ""), info)  # the file and streams ready before the first state
-    inbox = Inbox()
-    # Everything so far (imports, SDK) lives for the whole run: out of the collector's way, so a full
-    # collection (~30 ms here) never stalls the write-ahead flushes.
+    runs.begin(info.get("run_id", ""), info, quiet=True)  # file and streams first: no backlog of states meanwhile
+    # Everything so far (imports, SDK, the first run's streams) lives long: out of the collector's way, so a
+    # full collection (~30 ms here) never stalls the write-ahead flushes.
     gc.collect()
     gc.freeze()
+    inbox = Inbox()
     presence = ServerPresence(client.session, keys)
     states = StateQueue(client.session, keys.state, args.max_queue)
     streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
                for kind, key in (("diag", keys.diag), ("event", keys.event))]
-    say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
+    say(f"recording {keys.base} run {info.get('run_id', '-')} -> {args.out or ''}"
+        f"{' (viewer)' if args.spawn or args.viewer_url else ''}; "
         f"one recording per run; scalars at full rate, flush every {args.flush_ms:g} ms; "
         "3D pose 50 Hz, trail 10 Hz, bars 10 Hz")
     start = time.monotonic()

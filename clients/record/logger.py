@@ -26,7 +26,7 @@ import numpy as np
 import rerun as rr
 
 from flexflight.clients.record.columns import (
-    Pending, RowBuffer, elastic_columns, euler_to_quat_xyzw, numeric_items, send, sim_times)
+    Pending, RowBuffer, elastic_columns, euler_to_quat_xyzw, numeric_items, scalars_column, send, sim_times)
 from flexflight.clients.record.layout import ARRAYS, NAMED_SERIES, TIMELINE, VECTORS, Outline
 
 
@@ -131,7 +131,7 @@ class StateLogger:
         conversion code, during which a just-started recorder wrote nothing."""
         one = np.zeros((1, 3))
         sim_times(np.zeros(1))
-        rr.Scalars.columns(scalars=one)
+        scalars_column(one)
         rr.Transform3D.columns(translation=one, quaternion=np.array([[0.0, 0.0, 0.0, 1.0]]))
         rr.Points3D.columns(positions=one)
         elastic_columns(np.zeros((1, 1, 2, 3)))

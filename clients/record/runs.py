@@ -93,13 +93,13 @@ class RunRecorder:
         return self.current.logger
 
     # ------------------------------------------------------------ runs
-    def begin(self, run_id: str, info: dict | None = None) -> None:
+    def begin(self, run_id: str, info: dict | None = None, quiet: bool = False) -> None:
         """Open the recording of run_id now (the recorder's start: ready before the first state arrives)."""
         if self.current is not None:
             self.end(f"the server began run {run_id or '?'}")
-        self._begin(run_id, info)
+        self._begin(run_id, info, quiet)
 
-    def _begin(self, run_id: str, info: dict | None = None) -> None:
+    def _begin(self, run_id: str, info: dict | None = None, quiet: bool = False) -> None:
         self._index += 1
         path = sinks.run_file(self.where.out, self._index) if self.where.out else None
         where = replace(self.where, out=path, spawn=self.where.spawn and self._index == 1)
@@ -134,7 +134,8 @@ class RunRecorder:
         ]))
         logger.event(f"run {run_id or '-'} began{after}")
         self.current = _Current(run_id, self._index, outputs, logger, path)
-        self.say(f"recording run {run_id or '-'} of {vehicle}" + (f" -> {path}" if path else ""))
+        if not quiet:
+            self.say(f"recording run {run_id or '-'} of {vehicle}" + (f" -> {path}" if path else ""))
 
     def end(self, reason: str, next_hint: bool = True) -> Finished | None:
         """End the current run's recording (complete file); None if none is open."""
