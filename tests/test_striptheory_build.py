@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from flexflight.server.cli import main as cli_main
-from flexflight.server.striptheory import beam
+from tests import analytic_modes
 from flexflight.server.striptheory.builder import build, build_vehicle
 from flexflight.server.striptheory.examples import mode, rectangular_wing
 from flexflight.server.striptheory.surfaces import SourceError
@@ -20,8 +20,8 @@ def free_free_source(n=16, **kw):
     """Uniform wing, no point mass: free-free beam modes satisfy Eq. (19) exactly (up to quadrature)."""
     s = np.linspace(0.0, HALF, n + 1)
     mass = 10.0 * 2 * HALF
-    w1 = 0.1 * beam.free_free_bending(s + HALF, 2 * HALF, 1)  # symmetric
-    w2 = 0.1 * beam.free_free_bending(s + HALF, 2 * HALF, 2)  # antisymmetric
+    w1 = 0.1 * analytic_modes.free_free_bending(s + HALF, 2 * HALF, 1)  # symmetric
+    w2 = 0.1 * analytic_modes.free_free_bending(s + HALF, 2 * HALF, 2)  # antisymmetric
     # generalized masses: m int W^2 dx = m L A^2
     modes = [mode("b1", bending=w1, generalized_mass=10.0 * 2 * HALF * 0.01),
              mode("b2", bending=w2, symmetry="antisymmetric", generalized_mass=10.0 * 2 * HALF * 0.01)]
@@ -47,13 +47,13 @@ def test_free_free_modes_pass_the_mean_axes_check():
 
 def test_cantilever_mode_violates_mean_axes_with_mode_name_and_amount():
     s = np.linspace(0.0, HALF, 17)
-    src = rectangular_wing(span=2 * HALF, modes=[mode("clamped_bending", bending=0.1 * beam.cantilever_bending(
+    src = rectangular_wing(span=2 * HALF, modes=[mode("clamped_bending", bending=0.1 * analytic_modes.cantilever_bending(
         s, HALF, 1), generalized_mass=0.25)])
     msg = error_of(src)
     assert "modes[0] 'clamped_bending'" in msg and "Eq. (19)" in msg and "z translation" in msg
     cosine = float(msg.split("cosine ")[1].split(" ")[0])
     # expected: |int W| / sqrt(b int W^2) = (2 sig/beta) / L  for the half-span clamped mode
-    bl = beam.CANTILEVER_BETA_L[0]
+    bl = analytic_modes.CANTILEVER_BETA_L[0]
     sig = (math.cosh(bl) + math.cos(bl)) / (math.sinh(bl) + math.sin(bl))
     assert cosine == pytest.approx((2 * sig / (bl / HALF)) / HALF, rel=1e-3)
     assert "tolerance 0.01" in msg
@@ -150,7 +150,7 @@ def test_build_vehicle_writes_a_loadable_file_with_header_and_geometry(tmp_path)
     # leading-edge point of the right tip moves along +z by phi - theta (x_le - x_ea) per unit eta
     tip_le = 16  # right half: LE points 0..16
     assert g.points_m[tip_le, 1] == pytest.approx(5.0)
-    assert g.mode_shapes_m[0, tip_le, 2] == pytest.approx(0.1 * beam.free_free_bending(10.0, 10.0, 1), rel=1e-6)
+    assert g.mode_shapes_m[0, tip_le, 2] == pytest.approx(0.1 * analytic_modes.free_free_bending(10.0, 10.0, 1), rel=1e-6)
     assert vehicle.coefficient("Z", "elevator") < 0  # trailing edge down lifts: -Z
     assert vehicle.coefficient("M", "alpha") == pytest.approx(result.static[4, 1], rel=1e-6)
 

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from flexflight.server.striptheory import beam, quadrature
+from flexflight.server.striptheory import quadrature
+from tests import analytic_modes
 from flexflight.server.striptheory.builder import build
 from flexflight.server.striptheory.examples import mode, rectangular_wing
 
@@ -78,13 +79,13 @@ def test_table2_coefficient_converges_at_fourth_order():
     """
     b, c, a, amp = 10.0, 1.0, 5.0, 0.2
     half = b / 2
-    bl = beam.CANTILEVER_BETA_L[0]
+    bl = analytic_modes.CANTILEVER_BETA_L[0]
     sig = (math.cosh(bl) + math.cos(bl)) / (math.sinh(bl) + math.sin(bl))
     exact = -(a / b) * 2 * amp * 2 * sig / (bl / half)
     errors = []
     for n in (8, 16, 32, 64):
         s = np.linspace(0.0, half, n + 1)
-        w = amp * beam.cantilever_bending(s, half, 1)
+        w = amp * analytic_modes.cantilever_bending(s, half, 1)
         src = rectangular_wing(span=b, chord=c, cl_alpha=a, n_half=n, modes=[mode("b1", bending=w)])
         r = build("conv.yaml", data=src, enforce_checks=False)
         errors.append(abs(r.forces.modal_parts["A"][0][0, 1] - exact))

@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from flexflight.server.striptheory import beam
+from tests import analytic_modes
 from flexflight.server.striptheory.builder import build
 from flexflight.server.striptheory.coefficients import N_STATIC_RIGID
 from flexflight.server.striptheory.examples import mode, rectangular_wing
@@ -99,7 +99,7 @@ def _cantilever_integrals(length):
     int W^2 ds = L         (normalisation of the clamped-free modes)
     int T ds = 2L/pi,  int T^2 ds = L/2,  int W T ds from the antiderivatives of cosh*sin etc.
     """
-    bl = beam.CANTILEVER_BETA_L[0]
+    bl = analytic_modes.CANTILEVER_BETA_L[0]
     b = bl / length
     sig = (math.cosh(bl) + math.cos(bl)) / (math.sinh(bl) + math.sin(bl))
     k = math.pi / (2 * length)
@@ -124,8 +124,8 @@ def test_modal_A_B_C_terms_against_cantilever_beam_integrals():
     n = 40
     s = np.linspace(0.0, L, n + 1)
     ab, at = 0.3, 0.02
-    w = ab * beam.cantilever_bending(s, L, 1)
-    t = at * beam.cantilever_torsion(s, L, 1)
+    w = ab * analytic_modes.cantilever_bending(s, L, 1)
+    t = at * analytic_modes.cantilever_torsion(s, L, 1)
     cld, ed = 2.5, 0.1
     r = forces(n_half=n, flap=dict(span=(0.0, L), cl_delta=cld, e_delta=ed),
                modes=[mode("bend", bending=w), mode("twist", torsion=t)])
@@ -181,8 +181,8 @@ def test_free_free_modes_roll_couplings_and_damping():
     n = 40
     s = np.linspace(0.0, L, n + 1)
     ab, at = 0.2, 0.05
-    w1 = ab * beam.free_free_bending(s + L, B, 1)
-    t3 = at * beam.free_free_torsion(s + L, B, 1)
+    w1 = ab * analytic_modes.free_free_bending(s + L, B, 1)
+    t3 = at * analytic_modes.free_free_torsion(s + L, B, 1)
     r = forces(n_half=n, modes=[mode("b1", bending=w1), mode("t1", torsion=t3, symmetry="antisymmetric")])
     st, rt = r.forces.static, r.forces.rate
     eta1, eta2 = N_STATIC_RIGID, N_STATIC_RIGID + 1

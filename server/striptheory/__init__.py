@@ -9,6 +9,7 @@ From lifting-surface stations, a mass distribution and mode shapes to a
 """
 
 from flexflight.server.striptheory.builder import Build, build, build_vehicle
-from flexflight.server.striptheory.surfaces import FORMAT, Source, SourceError, load_source
+from flexflight.server.striptheory.source_model import Source
+from flexflight.server.striptheory.surfaces import FORMAT, SourceError, load_source
 
 __all__ = ["FORMAT", "Build", "Source", "SourceError", "build", "build_vehicle", "load_source"]

@@ -40,7 +40,8 @@ import yaml
 from flexflight.server.core.atmosphere import G0, atmosphere
 from flexflight.server.striptheory import coefficients as C
 from flexflight.server.striptheory import massprops, quadrature
-from flexflight.server.striptheory.surfaces import Source, SourceError, load_source
+from flexflight.server.striptheory.source_model import Source
+from flexflight.server.striptheory.surfaces import SourceError, load_source
 from flexflight.server.vehicle.loader import FORMAT as VEHICLE_FORMAT
 from flexflight.server.vehicle.loader import VehicleError, load_vehicle
 

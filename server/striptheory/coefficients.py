@@ -68,7 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexflight.server.striptheory import quadrature
-from flexflight.server.striptheory.surfaces import Source, Surface
+from flexflight.server.striptheory.source_model import Source, Surface
 
 N_STATIC_RIGID = 3  # const, alpha, beta
 N_RATE_RIGID = 5  # alpha_dot, beta_dot, p, q, r

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexflight.server.striptheory.coefficients import Strips
-from flexflight.server.striptheory.surfaces import Source, SourceError
+from flexflight.server.striptheory.source_model import Source
+from flexflight.server.striptheory.surfaces import SourceError
 
 AXES = ("x", "y", "z")
 
