@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ZenohConfigError) as e:
         print(f"flexflight serve: {e}", file=sys.stderr)
         return 2
-    if getattr(args, "secure", False):  # issue 6: who may command
+    if getattr(args, "secure", False):  # who may command: authenticated roles and the ACL
         from flexflight.server.security import SecurityConfigError, require_secure
 
         try:

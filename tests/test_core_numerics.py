@@ -1,4 +1,4 @@
-"""The numeric core: atmosphere, equations of motion, RK4 (issue 2, items 3-4)."""
+"""The numeric core: atmosphere, equations of motion, RK4."""
 
 import dataclasses
 import math
@@ -23,8 +23,8 @@ def b1():
     return load_vehicle()
 
 
-def test_atmosphere_matches_tables_md_and_1976_standard():
-    # TABLES.md, flight condition: 5000 ft -> rho 0.0020481 slug/ft^3, a 1097.07 ft/s.
+def test_atmosphere_matches_the_papers_flight_condition_and_1976_standard():
+    # The paper's flight condition: 5000 ft -> rho 0.0020481 slug/ft^3, a 1097.07 ft/s.
     _, _, rho, a = atmosphere(5000 * FT)
     assert rho / (SLUG / FT**3) == pytest.approx(0.0020481, rel=1e-4)
     assert a / FT == pytest.approx(1097.07, rel=1e-4)

@@ -1,4 +1,4 @@
-"""Killed recorder (issue 6): 20 random SIGKILLs of `flexflight record` during a 1 kHz run.
+"""Killed recorder: 20 random SIGKILLs of `flexflight record` during a 1 kHz run.
 
 Each killed file must be readable with the rerun-sdk reader and miss at most
 100 ms of sim time: the last state recorded in it (every scalar entity has

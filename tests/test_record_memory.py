@@ -1,4 +1,4 @@
-"""Recorder memory over a bounded 1 kHz run (issue 6 soak: "resident memory flat, growth under 5 %").
+"""Recorder memory over a bounded 1 kHz run (resident memory flat, growth under 5 %).
 
 The recorder runs with its defaults (write-ahead file + archive with footer),
 except `--archive-s 5`: archive chunks are cut 6x as often as by default, so
@@ -66,5 +66,5 @@ def test_recorder_rss_flat_over_a_1khz_run(server_process, tmp_path):
           f"end (last {END_S:g} s of {RUN_S:g}) {end:.1f} MB: growth {100 * growth:+.2f} %, peak {a[:, 1].max():.1f} MB; "
           f"trend {1e3 * slope_mb_s:+.0f} kB/s = {100 * slope_mb_s * 600 / plateau:+.1f} % per 10 min if it were linear\n"
           f"{text.strip().splitlines()[-1]}")
-    # The footer used to hold every chunk's metadata: +0.3 MB/s, i.e. ~+4.5 % between plateau and end here.
+    # A footer holding every chunk's metadata would grow +0.3 MB/s, ~+4.5 % between plateau and end here.
     assert growth < 0.02, (plateau, end)

@@ -1,4 +1,4 @@
-"""Issue 6, slow or stuck consumers: none of them may slow the loop.
+"""Slow or stuck consumers: none of them may slow the loop.
 
 Each consumer is its own process subscribed to every state: one that does
 5 ms of work per message, one that reads nothing (its zenoh handler fills up

@@ -1,4 +1,4 @@
-"""Issue 6, faults: lost pilot (token gone, command timeout), divergence, never a NaN.
+"""Faults: lost pilot (token gone, command timeout), divergence, never a NaN.
 
 Real server and pilot processes on 127.0.0.1; the lost-pilot detection is
 measured from the signal sent to the pilot process to the server's

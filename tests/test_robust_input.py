@@ -1,4 +1,4 @@
-"""Issue 6, bad input: malformed commands, a flood of them, bad control requests.
+"""Bad input: malformed commands, a flood of them, bad control requests.
 
 Real server process, real zenoh sessions on 127.0.0.1.  Rates are compared
 with a baseline measured in the same test, never with an absolute figure.

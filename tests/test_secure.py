@@ -1,4 +1,4 @@
-"""Who may command (issue 6): `serve --secure` with real zenoh sessions on 127.0.0.1.
+"""Who may command: `serve --secure` with real zenoh sessions on 127.0.0.1.
 
 A real server process runs with a configuration from `gen-secure-config`
 (user/password dictionary, ACL deny by default).  Attackers are real zenoh

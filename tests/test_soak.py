@@ -1,4 +1,4 @@
-"""Issue 6, soak: the server at 1 kHz with a recorder and a scripted client attached.
+"""Soak: the server at 1 kHz with a recorder and a scripted client attached.
 
 CI runs 60 s (part of the default `python -m pytest -q`); the documented
 10-minute run is `python -m flexflight.server.devtools.soak --minutes 10` (or this test with

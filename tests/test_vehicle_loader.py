@@ -1,4 +1,4 @@
-"""Vehicle files: SI conversion, variants, and one clear error per broken file (issue 2, item 2)."""
+"""Vehicle files: SI conversion, variants, and one clear error per broken file."""
 
 import re
 import subprocess
@@ -19,7 +19,7 @@ def test_b1_in_si_from_table_4():
     v = load_vehicle()
     assert v.variant == "C2" and v.n_modes == 4
     assert v.mass_kg == pytest.approx(288017 * LBF / G0)  # Table 4 weight
-    assert v.mass_kg / SLUG == pytest.approx(8952.0, rel=1e-4)  # TABLES.md: mass = 8952.0 slug
+    assert v.mass_kg / SLUG == pytest.approx(8952.0, rel=1e-4)  # the paper's mass, 8952.0 slug
     assert v.area_m2 == pytest.approx(1946 * FT**2)
     assert v.chord_m == pytest.approx(15.3 * FT)
     # Ixz = -52,700 slug ft^2 enters the tensor as -Ixz (Eq. 40).

@@ -82,7 +82,7 @@ class SimServer:
     def serve(self) -> str:
         """Run until request_stop; returns the stop reason."""
         # Everything alive now (modules, numba, the vehicle) lives for the whole run:
-        # out of the collector's sight, a full collection no longer walks it (~30 ms).
+        # out of the collector's sight, so a full collection does not walk it (~30 ms each).
         gc.collect()
         gc.freeze()
         sup, pacer, pub = self.supervisor, self.pacer, self.publisher
