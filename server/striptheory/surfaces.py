@@ -168,20 +168,17 @@ def load_source(path: Path | str, data: dict | None = None) -> Source:
         checks.finish()
 
     outline = []
-    out_node = top.node("outline", None)
-    if out_node is not None:
-        for oname in list(out_node.data):
-            o = out_node.node(str(oname))
-            attached = o.text("attached_to")
-            if attached not in pm_names:
-                o.fail("attached_to", f"no point mass {attached!r} (point masses: {', '.join(pm_names) or 'none'})")
-            raw_pts = o.raw("points")
-            n_pts = len(raw_pts["value"]) if isinstance(raw_pts, dict) and isinstance(raw_pts.get("value"), list) else 0
-            if n_pts < 2:
-                o.fail("points", "expected {unit: m, value: [[x, y, z], ...]} with at least two points")
-            pts = o.quantity("points", "length", (n_pts, 3))
-            o.finish()
-            outline.append((str(oname), attached, pts))
+    for oname, o in top.children("outline"):
+        attached = o.text("attached_to")
+        if attached not in pm_names:
+            o.fail("attached_to", f"no point mass {attached!r} (point masses: {', '.join(pm_names) or 'none'})")
+        raw_pts = o.raw("points")
+        n_pts = len(raw_pts["value"]) if isinstance(raw_pts, dict) and isinstance(raw_pts.get("value"), list) else 0
+        if n_pts < 2:
+            o.fail("points", "expected {unit: m, value: [[x, y, z], ...]} with at least two points")
+        pts = o.quantity("points", "length", (n_pts, 3))
+        o.finish()
+        outline.append((str(oname), attached, pts))
 
     for passthrough in ("propulsion", "envelope", "variants", "default_variant"):
         top.raw(passthrough, None)
@@ -252,25 +249,22 @@ def _surface(node: Node, name: str) -> Surface:
     st.finish()
 
     controls = []
-    cn = node.node("controls", None)
-    if cn is not None:
-        for cname in list(cn.data):
-            c = cn.node(str(cname))
-            sym = c.text("symmetry", "symmetric", choices=SYMMETRIES)
-            if sym == "antisymmetric" and not mirror:
-                c.fail("symmetry", "an antisymmetric control needs a mirrored surface")
-            lo, hi = c.quantity("span", "length", (2,))
-            if not lo < hi:
-                c.fail("span", f"expected [inboard, outboard] with inboard < outboard, got [{lo:g}, {hi:g}] m")
-            for edge in (lo, hi):
-                if not np.any(np.abs(s - edge) <= TIP_TOL):
-                    c.fail("span", f"edge {edge:g} m is not a station: put stations at both edges of a "
-                                   f"control surface (stations: {', '.join(f'{v:g}' for v in s)})")
-            inside = (s >= lo - TIP_TOL) & (s <= hi + TIP_TOL)
-            cld = np.where(inside, c.quantity("cl_delta", "per_angle", (n,), broadcast=True), 0.0)
-            ed = c.quantity("e_delta", "length", (n,), broadcast=True)
-            c.finish()
-            controls.append(SurfaceControl(str(cname), sym, float(lo), float(hi), cld, ed))
+    for cname, c in node.children("controls"):
+        sym = c.text("symmetry", "symmetric", choices=SYMMETRIES)
+        if sym == "antisymmetric" and not mirror:
+            c.fail("symmetry", "an antisymmetric control needs a mirrored surface")
+        lo, hi = c.quantity("span", "length", (2,))
+        if not lo < hi:
+            c.fail("span", f"expected [inboard, outboard] with inboard < outboard, got [{lo:g}, {hi:g}] m")
+        for edge in (lo, hi):
+            if not np.any(np.abs(s - edge) <= TIP_TOL):
+                c.fail("span", f"edge {edge:g} m is not a station: put stations at both edges of a "
+                               f"control surface (stations: {', '.join(f'{v:g}' for v in s)})")
+        inside = (s >= lo - TIP_TOL) & (s <= hi + TIP_TOL)
+        cld = np.where(inside, c.quantity("cl_delta", "per_angle", (n,), broadcast=True), 0.0)
+        ed = c.quantity("e_delta", "length", (n,), broadcast=True)
+        c.finish()
+        controls.append(SurfaceControl(str(cname), sym, float(lo), float(hi), cld, ed))
 
     dw = node.node("downwash", None)
     grad, dw_from = 0.0, None

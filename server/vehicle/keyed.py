@@ -75,6 +75,13 @@ class KeyedSection:
             return None
         return type(self)(self.file, value, self.path(name))
 
+    def children(self, name: str) -> list[tuple[str, "KeyedSection"]]:
+        """(key, section) of each entry of an optional mapping of mappings, in file order."""
+        parent = self.section(name, None)
+        if parent is None:
+            return []
+        return [(str(k), parent.section(str(k))) for k in list(parent.data)]
+
     def finish(self):
         """Reject keys nobody read."""
         unknown = sorted(set(map(str, self.data)) - self.used)
