@@ -16,7 +16,7 @@ import pytest
 from flexflight.server import cli
 from flexflight.server.cliopts import Progress, parse_quantity
 from flexflight.server.vehicle.shipped import maneuver_path, vehicle_path
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 VERBS = sorted(cli._available())
 

@@ -25,7 +25,7 @@ from flexflight.server.core import state as S
 from flexflight.server.core.rk4 import actuate
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import load_vehicle
-from tests.conftest import all_finite
+from tests.helpers import all_finite
 from tests.lockstep import send_confirmed
 from tests.vehicle_files import b1_file
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 NOTEBOOK = REPO / "examples" / "notebooks" / "b1_pitch_response.ipynb"
 pytestmark = pytest.mark.timeout(300)
