@@ -1,6 +1,6 @@
 # GENERATED FILE -- do not edit: edit the source and rebuild with
 #   flexflight build-vehicle vehicles/sources/straight_wing_elastic.yaml -o vehicles/straight_wing_elastic.yaml
-# Source: vehicles/sources/straight_wing_elastic.yaml (sha256 8d4cf435d7a79daf)
+# Source: vehicles/sources/straight_wing_elastic.yaml (sha256 a80ee9d18d043757)
 # Generalized forces: aerodynamic strip theory of Waszak & Schmidt (1988), Eqs. 42-54 and
 # Table 2, summed with composite Simpson (non-uniform, Cartwright end correction), 4th order, in the
 # normalisation of server/core/params.py (see server/striptheory/coefficients.py).

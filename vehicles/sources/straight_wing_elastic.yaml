@@ -1,6 +1,6 @@
 # GENERATED FILE -- strip-theory source of the straight-wing elastic airplane.
-# Written by `python -m server.striptheory.beam -o vehicles/sources/straight_wing_elastic.yaml`
-# from server.striptheory.beam.DESIGN; build the vehicle with
+# Written by `python -m flexflight.server.striptheory.beam -o vehicles/sources/straight_wing_elastic.yaml`
+# from flexflight.server.striptheory.beam.DESIGN; build the vehicle with
 #   flexflight build-vehicle vehicles/sources/straight_wing_elastic.yaml -o vehicles/straight_wing_elastic.yaml
 # Section lift slopes are 2D values reduced by the lifting-line factor 1/(1 + a0/(pi AR e)):
 # strip theory alone has no finite-span loss.  The fin's mass is part of the fuselage lump.
