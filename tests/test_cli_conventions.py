@@ -43,6 +43,10 @@ def test_bare_command_prints_help_and_version_is_the_package_version():
     assert "invalid choice: 'fly-me'" in unknown.stderr
 
 
+def test_every_command_module_is_there():
+    assert set(cli._available()) == set(cli.COMMANDS)  # a moved module would silently drop its verb
+
+
 def test_every_verb_documents_the_conventions_and_has_quiet():
     for verb in VERBS:
         parser = cli.command_parser(verb, __import__(cli.COMMANDS[verb][0], fromlist=["x"]), cli.COMMANDS[verb][1])

@@ -30,6 +30,7 @@ import uuid
 
 import numpy as np
 
+from flexflight.server.cliopts import add_quantity
 from flexflight.server.devtools.procs import free_port
 
 # Child processes run this very source tree, whatever `flexflight` is installed.
@@ -40,14 +41,16 @@ TARGET_CMD_P50_S = 2e-3
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--duration", type=float, default=12.0, metavar="S", help="measured run length (>= 10 s)")
-    parser.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="server step rate (default 1000)")
+    add_quantity(parser, "--duration", "time", "s", default=12.0, help="measured run length (>= 10 s)")
+    add_quantity(parser, "--rate", "rate", "Hz", default=1000.0, help="server step rate (default 1000 Hz)")
     parser.add_argument("--publish-every", type=int, default=1, metavar="N")
-    parser.add_argument("--cmd-period-ms", type=float, default=20.0, metavar="MS", help="time between commands")
-    parser.add_argument("--baseline-s", type=float, default=5.0, metavar="S", help="platform baseline length")
-    parser.add_argument("--vehicle", metavar="FILE", help="vehicle file (default: the baseline vehicle)")
+    add_quantity(parser, "--cmd-period", "time", "s", dest="cmd_period_ms", store_unit="ms",
+                 aliases={"--cmd-period-ms": "ms"}, default=20.0, help="time between commands (default 20 ms)")
+    add_quantity(parser, "--baseline", "time", "s", dest="baseline_s", aliases=("--baseline-s",), default=5.0,
+                 help="platform baseline length (default 5 s)")
+    parser.add_argument("--vehicle", metavar="NAME|FILE", help="shipped vehicle or file (default: the baseline vehicle)")
     parser.add_argument("--rt-priority", type=int, default=0, metavar="N", help="pass --rt-priority N to the server")
-    parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    parser.add_argument("-o", "--out", "--json", dest="json", metavar="FILE.json", help="also write the figures as JSON")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -304,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--minutes", type=float, help="run length in minutes (the documented run: 10)")
     g.add_argument("--seconds", type=float, help="run length in seconds (CI: 60)")
     parser.add_argument("--rate", type=float, default=1000.0, metavar="HZ")
-    parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    parser.add_argument("-o", "--out", "--json", dest="json", metavar="FILE.json", help="also write the figures as JSON")
     parser.add_argument("--workdir", metavar="DIR", help="keep logs, recording and script outputs here")
     parser.add_argument("--rt-priority", type=int, default=0, metavar="N",
                         help="run the server with --rt-priority N (SCHED_FIFO; a loaded machine preempts it less)")
