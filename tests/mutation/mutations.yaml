@@ -116,3 +116,18 @@ doublet switching early:
   file: clients/maneuvers.py
   replace: ["np.where(x < self.duration_s / 2, a, -a)", "np.where(x < self.duration_s / 2.2, a, -a)"]
   tests: tests/test_maneuver_signals.py
+
+scaled clock speed ignored:
+  file: server/server.py
+  replace: ["self.speed = 1.0 if clock == P.CLOCK_FAST else speed", "self.speed = 1.0"]
+  tests: "tests/test_server_clocks.py::test_scaled_clock_runs_at_its_speed"
+
+fast clock paced like real time:
+  file: server/server.py
+  replace: ["self.pacer = Pacer(sim.dt, clock, self.speed, max_catchup_s)", "self.pacer = Pacer(sim.dt, P.CLOCK_REALTIME, self.speed, max_catchup_s)"]
+  tests: "tests/test_server_clocks.py::test_fast_clock_runs_well_above_real_time"
+
+diverged event without its variable:
+  file: server/server.py
+  replace: ["else reason, variable=reason)", "else reason, variable=None)"]
+  tests: "tests/test_server_integration.py::test_divergence_freezes_without_nan_until_reset"

@@ -51,10 +51,15 @@ class Mutation:
     old: str
     new: str
     tests: tuple[str, ...]
+    stale: str | None = None  # why the entry no longer applies to the code (it is then not run)
 
 
 def load(path: Path = LIST) -> list[Mutation]:
-    """The list, validated: every key known, every `old` text found exactly once in its file."""
+    """The list, validated: every key known, every test file present.
+
+    An entry whose file or `old` text has gone (code moved or rewritten) is
+    kept as stale, reported and counted as a failure, not silently dropped.
+    """
     data = yaml.safe_load(path.read_text())
     if not isinstance(data, dict) or not data:
         raise SystemExit(f"{path}: expected a mapping of mutation name -> entry")
@@ -69,16 +74,14 @@ def load(path: Path = LIST) -> list[Mutation]:
         tests = entry["tests"].split() if isinstance(entry["tests"], str) else entry["tests"]
         if not tests or not all(isinstance(t, str) for t in tests):
             raise SystemExit(f"{where}: tests must be a pytest node id or a list of them")
-        target = REPO / entry["file"]
-        if not target.is_file():
-            raise SystemExit(f"{where}: no file {entry['file']}")
-        count = target.read_text().count(pair[0])
-        if count != 1:
-            raise SystemExit(f"{where}: {pair[0]!r} occurs {count} times in {entry['file']}, expected once")
         for t in tests:
             if not (REPO / t.split("::")[0]).is_file():
                 raise SystemExit(f"{where}: no test file {t.split('::')[0]}")
-        out.append(Mutation(str(name), entry["file"], pair[0], pair[1], tuple(tests)))
+        target = REPO / entry["file"]
+        count = target.read_text().count(pair[0]) if target.is_file() else None
+        stale = (f"no file {entry['file']}" if count is None else
+                 None if count == 1 else f"{pair[0]!r} occurs {count} times in {entry['file']}, expected once")
+        out.append(Mutation(str(name), entry["file"], pair[0], pair[1], tuple(tests), stale))
     return out
 
 
@@ -166,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     mutations = [m for m in load() if not args.only or args.only in m.name]
     if args.list or not mutations:
         for m in mutations:
-            print(f"{m.name}: {m.file}: {m.old!r} -> {m.new!r}  [{' '.join(m.tests)}]")
+            print(f"{m.name}: {m.file}: {m.old!r} -> {m.new!r}  [{' '.join(m.tests)}]"
+                  + (f"  STALE: {m.stale}" if m.stale else ""))
         return 0 if mutations else 1
     root = Path(tempfile.mkdtemp(prefix="flexflight-mutation-"))
     snapshot = root / "snapshot"
@@ -176,12 +180,17 @@ def main(argv: list[str] | None = None) -> int:
     check_imports_from(probe)
     shutil.rmtree(probe)
 
+    results = {}
+    for m in mutations:
+        if m.stale:
+            results[m.name] = "STALE"
+            print(f"STALE   {m.name}  ({m.stale}: update its entry)", flush=True)
+    mutations = [m for m in mutations if not m.stale]
     all_tests = tuple(dict.fromkeys(t for m in mutations for t in m.tests))
     jobs = [] if args.no_baseline else [(None, all_tests)]
     jobs += [(m, m.tests) for m in mutations]
     print(f"{len(mutations)} mutations, {args.jobs} at a time, copies under {root}", flush=True)
     t0 = time.monotonic()
-    results = {}
     baseline_ok = True
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         futures = {pool.submit(trial, root, snapshot, i, m, tests, args.keep): m for i, (m, tests) in enumerate(jobs)}
@@ -203,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(root, ignore_errors=True)
     caught = sum(v == "caught" for v in results.values())
     print(f"\n{caught}/{len(results)} caught, {sum(v == 'MISSED' for v in results.values())} missed, "
-          f"{sum(v == 'ERROR' for v in results.values())} errors; baseline "
+          f"{sum(v == 'ERROR' for v in results.values())} errors, {sum(v == 'STALE' for v in results.values())} stale; "
+          "baseline "
           f"{'skipped' if args.no_baseline else 'passes' if baseline_ok else 'FAILS'}; {time.monotonic() - t0:.0f} s")
     for name, verdict in results.items():
         if verdict != "caught":
