@@ -22,8 +22,8 @@ import pytest
 
 from flexflight.clients.client import ControlError
 from flexflight.server import protocol as P
-from flexflight.server.soak import StallProbes
-from tests.conftest import REPO, all_finite, free_port, kill_group
+from flexflight.server.devtools.probes import StallProbes
+from tests.helpers import REPO, all_finite, free_port, kill_group, spawn_cli
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -62,10 +62,8 @@ class NoNaNWatch:
 def pilot_process(srv, pilot_id: str, *extra: str) -> subprocess.Popen:
     """`flexflight pilot` headless with a fixed stick, as its own process; returns once it flies."""
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "flexflight.server.cli", "pilot", *srv.cli_args(), "--headless", "--inject", "1=0.2",
-         "--id", pilot_id, *extra],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True, env=env)
+    proc = spawn_cli("pilot", *srv.cli_args(), "--headless", "--inject", "1=0.2", "--id", pilot_id, *extra,
+                     stderr=subprocess.STDOUT, env=env)
     line = proc.stdout.readline()
     if "flexflight pilot: flying" not in line:
         proc.kill()
@@ -289,7 +287,7 @@ def test_non_finite_output_freezes_at_the_last_good_state(tmp_path):
     """The last line of defence, in-process: an output that turns NaN (the kernel keeps
     the state itself finite) diverges naming the field; the last good state is shown."""
     from flexflight.clients.client import Client
-    from flexflight.server.server import SimServer
+    from flexflight.server.runtime.server import SimServer
     from flexflight.server.sim import Simulation
     from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
     from flexflight.server.zenoh_config import server_config
