@@ -111,9 +111,10 @@ def test_in_process_divergence_names_the_code_and_freezes_the_last_good_state(tm
 
     # The next step (actuators, then RK4, unchecked) is the one that leaves: by the named variable.
     x, u = replay.x.copy(), replay.u_applied.copy()
-    lo, hi, rate = (replay._limits[i * u.size:(i + 1) * u.size] for i in range(3))
+    nc = replay.u_command.size
+    lo, hi, rate = (replay._limits[i * nc:(i + 1) * nc] for i in range(3))
     actuate(u, replay.u_command, lo, hi, rate, replay.dt)
-    flat.step(x, u, replay.dt, replay._flat_params, flat.workspace_buffer(replay.n_modes, u.size))
+    flat.step(x, u, replay.dt, replay._flat_params, flat.workspace_buffer(replay.n_modes, nc))
     assert E.VIOLATION_NAMES[E.violation(x, replay._env)] == reason
     if reason == "non-finite state":
         assert not np.all(np.isfinite(x))

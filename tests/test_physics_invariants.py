@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from flexflight.server.core import eom, flat
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import core_params, load_vehicle
@@ -57,6 +58,13 @@ def skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
 
 
+def controls(elevator=0.0, throttle=0.0):
+    """The full input vector (server.core.inputs): actuated channels set, no wind, no gust."""
+    u = np.zeros(I.n_inputs(2))
+    u[0], u[1] = elevator, throttle
+    return u
+
+
 def derivative(vehicle, x, u, gravity=G):
     p = core_params(vehicle, gravity=gravity)
     xdot = np.zeros_like(x)
@@ -89,7 +97,9 @@ def random_states(vehicle, n, seed):
 def test_free_flight_accelerates_at_exactly_g_down_in_ned(ballistic):
     # Aero and thrust off: whatever the attitude, velocity and rotation, the
     # inertial acceleration d/dt (C_nb v_b) = C_nb (v_b_dot + omega x v_b) is (0, 0, g).
-    u = np.array([0.05, 0.7])  # controls must not matter either
+    u = controls(0.05, 0.7)  # controls must not matter either, nor wind and gust (aero off)
+    u[I.wind_slice(2)] = [5.0, -3.0, 2.0]
+    u[I.gust_rate_slice(2)] = [0.01, -0.02, 0.03]
     for x in random_states(ballistic, 200, seed=1):
         xdot = derivative(ballistic, x, u)
         c = dcm_ned_from_body(*x[S.EULER])
@@ -102,7 +112,7 @@ def test_free_flight_accelerates_at_exactly_g_down_in_ned(ballistic):
 def test_euler_rates_move_the_dcm_as_the_body_rates_say(ballistic):
     # Kinematics (Eq. 29): C_nb_dot = C_nb [omega x].  Finite-difference the
     # DCM along the Euler-angle rates the kernel returns and compare.
-    u = np.zeros(2)
+    u = controls()
     for x in random_states(ballistic, 100, seed=2):
         xdot = derivative(ballistic, x, u)
         e, e_dot, h = x[S.EULER], xdot[S.EULER], 1e-6
@@ -117,7 +127,7 @@ def test_lateral_gravity_and_rate_terms_alone(ballistic):
     x = np.zeros(S.n_states(ballistic.n_modes))
     x[S.VEL_U] = 200.0
     x[S.PHI], x[S.THETA], x[S.PSI] = 0.4, -0.3, 2.0
-    xdot = derivative(ballistic, x, np.zeros(2))
+    xdot = derivative(ballistic, x, controls())
     expected = dcm_ned_from_body(0.4, -0.3, 2.0).T @ [0, 0, G]
     np.testing.assert_allclose(xdot[S.VEL], expected, rtol=1e-13)
     assert xdot[S.VEL_V] > 1.0  # right wing down: the lateral term is there and positive
@@ -139,10 +149,10 @@ def tumble(vehicle, omega0, euler0, dt, seconds):
     x = np.zeros(S.n_states(vehicle.n_modes))
     x[S.VEL_U] = 200.0
     x[S.EULER], x[S.OMEGA] = euler0, omega0
-    u = np.zeros(2)
+    u = controls()
     limits = np.array([-1.0, 0.0, 1.0, 1.0, 1.0, 1.0])
     n = round(seconds / dt)
-    assert flat.steps(x, u, u.copy(), limits, dt, n, fp, ws) == n
+    assert flat.steps(x, u, np.zeros(2), limits, dt, n, fp, ws) == n
     return x
 
 
@@ -196,7 +206,7 @@ def test_unforced_undamped_modes_keep_energy_and_oscillate_at_omega(ballistic):
         return 0.5 * mass * (ed**2 + omega**2 * e**2)
 
     e_start = energy(x)
-    dt, u = 0.001, np.zeros(2)
+    dt, u = 0.001, controls()
     samples = np.empty((8000, n))
     for k in range(samples.shape[0]):
         flat.step(x, u, dt, fp, ws)
@@ -268,7 +278,7 @@ def test_pull_up_has_kinematic_load_factor_along_a_real_flight(b1):
 def test_thrust_lapses_with_density_as_stated(b1):
     # thrust = throttle * max * (rho/rho0)^0.7 (vehicle file); densities from the
     # 1976 standard's tables: 1.2250, 0.73643 (5 km), 0.41351 (10 km) kg/m^3.
-    u = np.array([0.0, 0.8])
+    u = controls(0.0, 0.8)
     for alt, rho in ((0.0, 1.2250), (5000.0, 0.73643), (10000.0, 0.41351)):
         x = np.zeros(S.n_states(b1.n_modes))
         x[S.VEL_U], x[S.POS_D] = 200.0, -alt

@@ -118,16 +118,16 @@ doublet switching early:
   tests: tests/test_maneuver_signals.py
 
 scaled clock speed ignored:
-  file: server/server.py
-  replace: ["self.speed = 1.0 if clock == P.CLOCK_FAST else speed", "self.speed = 1.0"]
+  file: server/runtime/server.py
+  replace: ["speed = 1.0 if clock == P.CLOCK_FAST else speed", "speed = 1.0"]
   tests: "tests/test_server_clocks.py::test_scaled_clock_runs_at_its_speed"
 
 fast clock paced like real time:
-  file: server/server.py
-  replace: ["self.pacer = Pacer(sim.dt, clock, self.speed, max_catchup_s)", "self.pacer = Pacer(sim.dt, P.CLOCK_REALTIME, self.speed, max_catchup_s)"]
+  file: server/runtime/pacer.py
+  replace: ["self.fast = clock == CLOCK_FAST", "self.fast = False"]
   tests: "tests/test_server_clocks.py::test_fast_clock_runs_well_above_real_time"
 
 diverged event without its variable:
-  file: server/server.py
-  replace: ["else reason, variable=reason)", "else reason, variable=None)"]
+  file: server/runtime/supervisor.py
+  replace: ["return self.diverge(text, variable=reason)", "return self.diverge(text)"]
   tests: "tests/test_server_integration.py::test_divergence_freezes_without_nan_until_reset"
