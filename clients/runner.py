@@ -9,7 +9,8 @@
         while not stop: ...                                # SIGINT/SIGTERM set stop.reason
         return 0
 
-Exit codes (the CLI's convention): 0 done, 1 runtime error (server not
+Exit codes (the CLI's convention, server/cliopts.py; its UsageError and
+CommandError are this module's UsageError and RunError): 0 done, 1 runtime error (server not
 found, refused, a file that cannot be written, ...), 2 usage (bad flags or
 input file), 3 the run itself stopped early (a script's airplane diverged),
 130 interrupted by SIGINT/SIGTERM.  Every error is one line on stderr,
@@ -28,16 +29,13 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+from flexflight.server.cliopts import EXIT_INTERRUPTED, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, UsageError
+from flexflight.server.cliopts import CommandError as RunError
+
+EXIT_STOPPED = 3  # the run itself ended early (a script's airplane diverged)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-class UsageError(Exception):
-    """Bad flags or input file: one line, exit 2."""
-
-
-class RunError(Exception):
-    """A runtime failure with a message that says what to check: one line, exit 1."""
+__all__ = ["EXIT_INTERRUPTED", "EXIT_OK", "EXIT_RUNTIME", "EXIT_STOPPED", "EXIT_USAGE", "RunError", "Stop", "UsageError",
+           "guard", "output_path", "run_client", "say_error"]
 
 
 class Stop:
