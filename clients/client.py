@@ -15,14 +15,15 @@ Stream callbacks run in zenoh's threads: keep them short.
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
 from typing import Any, Callable, Iterable
 
 import zenoh
 
+from flexflight.server import authority as A
 from flexflight.server import protocol as P
+from flexflight.clients.stream import DEFAULT_TIMEOUT_S, Stream
 from flexflight.server.zenoh_config import client_config
 
 
@@ -49,7 +50,6 @@ def endpoint_listens(endpoint: str, timeout_s: float = 0.5) -> bool:
     except OSError:
         return False
 
-DEFAULT_TIMEOUT_S = 5.0
 CLIENT_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # same lane as the server's state: keeps cmd/step order
 
 
@@ -67,81 +67,6 @@ class ControlError(ClientError):
     def __init__(self, message: str, reply: dict[str, Any] | None = None):
         super().__init__(message)
         self.reply = reply
-
-
-class Stream:
-    """Messages of one key, decoded, queued in arrival order; also `latest`."""
-
-    def __init__(self, session: zenoh.Session, key: str, callback=None, maxsize: int = 0):
-        self.key = key
-        self.latest: dict[str, Any] | None = None
-        self.count = 0
-        self._queue: queue.Queue = queue.Queue(maxsize)
-        self._user_callback = callback
-        self._cond = threading.Condition()
-        self._sub = session.declare_subscriber(key, self._on_sample)
-
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        try:
-            msg = json.loads(sample.payload.to_bytes())
-        except ValueError:
-            return  # not ours to judge: the server only sends valid JSON
-        msg_arrival = time.perf_counter()
-        with self._cond:
-            self.latest = msg
-            self.count += 1
-            self._cond.notify_all()
-        if self._user_callback is not None:
-            self._user_callback(msg)
-        else:
-            try:
-                self._queue.put_nowait((msg_arrival, msg))
-            except queue.Full:
-                pass
-
-    def get(self, timeout_s: float | None = DEFAULT_TIMEOUT_S) -> dict[str, Any]:
-        """Next message in order; raises queue.Empty on timeout."""
-        return self._queue.get(timeout=timeout_s)[1]
-
-    def get_timed(self, timeout_s: float | None = DEFAULT_TIMEOUT_S) -> tuple[float, dict[str, Any]]:
-        """(perf_counter at arrival, message)."""
-        return self._queue.get(timeout=timeout_s)
-
-    def drain(self) -> list[dict[str, Any]]:
-        """Every queued message, oldest first, without waiting."""
-        out = []
-        while True:
-            try:
-                out.append(self._queue.get_nowait()[1])
-            except queue.Empty:
-                return out
-
-    def wait_for(self, predicate: Callable[[dict[str, Any]], bool], timeout_s: float = DEFAULT_TIMEOUT_S) -> dict[str, Any]:
-        """First queued message (consuming the queue) matching predicate."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise TimeoutError(f"no message on {self.key} matched within {timeout_s:g} s")
-            try:
-                msg = self.get(remaining)
-            except queue.Empty:
-                continue
-            if predicate(msg):
-                return msg
-
-    def wait_latest(self, timeout_s: float = DEFAULT_TIMEOUT_S) -> dict[str, Any]:
-        """The latest message, waiting for the first one if none came yet."""
-        with self._cond:
-            if not self._cond.wait_for(lambda: self.latest is not None, timeout_s):
-                raise TimeoutError(f"no message on {self.key} within {timeout_s:g} s")
-            return self.latest
-
-    def close(self) -> None:
-        try:
-            self._sub.undeclare()
-        except zenoh.ZError:
-            pass
 
 
 class Client:
@@ -172,6 +97,8 @@ class Client:
         self._id_lock = threading.Lock()
         self._last_id = 0
         self.last_cmd_id: int | None = None
+        self.src: str | None = None  # commander id sent with commands and control requests (command authority)
+        self._token = None
         try:
             self.keys = P.Keys(prefix, name if name is not None else self._discover(timeout_s))
         except BaseException:
@@ -299,7 +226,12 @@ class Client:
             cmd_id = self.next_command_id()
         elif cmd_id is False:
             cmd_id = None
-        self.send_raw(P.command_payload(values, cmd_id))
+        payload = P.command_payload(values, cmd_id)
+        if self.src is not None:  # who sends it: only the authority holder's commands are applied
+            msg = json.loads(payload)
+            msg[A.SRC] = self.src
+            payload = P.encode(msg)
+        self.send_raw(payload)
         self.last_cmd_id = cmd_id
         return cmd_id
 
@@ -347,7 +279,35 @@ class Client:
 
 
     def control(self, control: str, payload: dict[str, Any] | None = None, timeout_s: float | None = None) -> dict[str, Any]:
+        if self.src is not None:
+            payload = {**(payload or {}), A.SRC: self.src}
         return self.query(self.keys.ctl(control), payload, timeout_s)
+
+    # ------------------------------------------------------------ command authority
+    def commander_key(self, commander_id: str) -> str:
+        return f"{self.keys.base}/{A.COMMANDER_SEGMENT}/{P.check_key_chunks(commander_id, 'commander id')}"
+
+    def become_commander(self, commander_id: str, token_key: str | None = None) -> None:
+        """Send commands and control requests as `commander_id`, holding its liveliness token
+        (P/commander/<id> unless token_key is given, e.g. a pilot station's P/pilot/<id>)."""
+        if self._token is not None:
+            self._token.undeclare()
+        self._token = self.session.liveliness().declare_token(token_key or self.commander_key(commander_id))
+        self.src = commander_id
+
+    def authority(self, action: str = "query", role: str | None = None, timeout_s: float | None = None) -> dict[str, Any]:
+        """P/ctl/authority: action 'take' (with role), 'release' or 'query'; the reply has `holder`.
+
+        A refused take raises ControlError (its `.reply` says who holds authority).
+        """
+        payload: dict[str, Any] = {"action": action}
+        if action != "query":
+            if self.src is None:
+                raise ClientError("call become_commander(id) before taking or releasing authority")
+            payload[A.SRC] = self.src
+        if role is not None:
+            payload["role"] = role
+        return self.query(f"{self.keys.base}/ctl/{A.CONTROL_AUTHORITY}", payload, timeout_s)
 
     def info(self, timeout_s: float | None = None) -> dict[str, Any]:
         return self.query(self.keys.info, None, timeout_s)
@@ -373,6 +333,12 @@ class Client:
 
     # ------------------------------------------------------------ lifetime
     def close(self) -> None:
+        if self._token is not None:
+            try:
+                self._token.undeclare()
+            except zenoh.ZError:
+                pass
+            self._token = None
         for stream in self._streams:
             stream.close()
         self._streams.clear()

@@ -30,6 +30,7 @@ from flexflight.clients import pilot_mapping as PM
 from flexflight.clients.connection import add_connection_arguments
 
 DEG = 180.0 / math.pi
+TAKE_FRACTION = 0.15  # stick travel (of the mapping's full authority) that takes command authority
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -140,7 +141,7 @@ class PilotStation:
         pygame.display.init()
         pygame.font.init()
         pygame.joystick.init()
-        self.screen = pygame.display.set_mode((520, 330))
+        self.screen = pygame.display.set_mode((560, 360))
         pygame.display.set_caption(f"flexflight pilot - {client.keys.base}")
         self.font = pygame.font.Font(None, 24)
         self.joystick = None
@@ -157,8 +158,17 @@ class PilotStation:
         self.latest = first
         self.trim_elevator = float(first["controls"]["elevator_rad"])  # hands-off = the trim we found
         self.throttle = float(first["controls"]["throttle"])
-        self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
         self.pilot_id = pilot_id
+        # Command authority (servers that have it): commands carry our id; the stick past TAKE_FRACTION of its
+        # travel takes authority when nobody above a pilot station holds it.
+        self.authority_supported = "authority" in info
+        self.token = None
+        if self.authority_supported:
+            client.become_commander(pilot_id, token_key=client.keys.pilot(pilot_id))  # holds P/pilot/<id>
+        else:
+            self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
+        self._last_take = -math.inf
+        self.authority_note = ""
 
     def _on_state(self, state: dict) -> None:  # zenoh thread: keep it short
         self.latest = state
@@ -212,8 +222,39 @@ class PilotStation:
                 "throttle": self.throttle}
 
     # -------------------------------------------------------- loop
+    def holder(self) -> dict | None:
+        return (self.latest or {}).get("authority")
+
+    def _maybe_take(self, cmd: dict[str, float]) -> None:
+        """Stick moved past the threshold and nobody holds authority: take it (at most once a second)."""
+        if not self.authority_supported:
+            return
+        moved = abs(cmd.get("elevator_rad", self.trim_elevator) - self.trim_elevator)
+        holder = self.holder()
+        if moved < TAKE_FRACTION * self.mapping.authority_rad or (holder and holder.get("src") == self.pilot_id):
+            return
+        now = time.monotonic()
+        if now - self._last_take < 1.0:
+            return
+        self._last_take = now
+        try:
+            self.authority_note = self.client.authority("take", role="pilot", timeout_s=0.5).get("message", "")
+        except Exception as e:  # noqa: BLE001 - refused (someone above holds it) or no reply: shown, not fatal
+            self.authority_note = str(e)[:90]
+
+    def authority_line(self) -> tuple[str, tuple[int, int, int]]:
+        if not self.authority_supported:
+            return "authority: not supported by this server", (230, 230, 230)
+        h = self.holder()
+        if h is None:
+            return "authority: nobody holds it (commands applied; move the stick to take it)", (230, 230, 230)
+        if h.get("src") == self.pilot_id:
+            return "authority: YOU fly the airplane", (120, 220, 120)
+        return (f"authority: {h.get('role')} {h.get('src')} flies - your commands are NOT applied", (255, 80, 80))
+
     def tick(self, dt: float) -> None:
         cmd = self.command(dt)
+        self._maybe_take(cmd)
         cmd_id = self.client.send_command(**cmd)
         self.health.on_sent(cmd_id)
         self.commands_sent += 1
@@ -258,7 +299,8 @@ class PilotStation:
              f"{self.health.state_rate_hz():5.0f} states/s, echo "
              f"{self.health.echo_ms if self.health.echo_ms is not None else float('nan'):5.1f} ms", green if link_ok else red),
             (f"commands sent {self.commands_sent} (last id {self.client.last_cmd_id})   pilot {self.pilot_id}", white),
-            (self.message, amber),
+            self.authority_line(),
+            (self.message or self.authority_note, amber),
         ]
         return out
 
@@ -274,7 +316,8 @@ class PilotStation:
 
     def close(self) -> None:
         try:
-            self.token.undeclare()
+            if self.token is not None:
+                self.token.undeclare()
         except Exception:  # noqa: BLE001 - session may already be closing
             pass
         self.states.close()

@@ -27,6 +27,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+CONTROL_AUTHORITY = "authority"  # P/ctl/authority
+COMMANDER_SEGMENT = "commander"  # P/commander/<id>: liveliness token of a script or instructor station
+SRC = "src"  # the commander id a command or control request carries
+REJECT_NO_AUTHORITY = "no_authority"
 ROLES = ("pilot", "script", "instructor")
 RANK = {role: i for i, role in enumerate(ROLES)}
 ACTIONS = ("take", "release", "query")

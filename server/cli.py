@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "pilot": ("flexflight.clients.pilot", "pilot station: joystick/keyboard to commands"),
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
+    "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }

@@ -10,9 +10,13 @@ at trim.
 from __future__ import annotations
 
 import math
+import os
+import re
+import socket
 import time
 
 from flexflight.clients import maneuvers as M
+from flexflight.clients.client import ClientError, ControlError
 from flexflight.clients.runner import RunError
 
 DEG = 180.0 / math.pi
@@ -32,6 +36,7 @@ class Run:
         self.wall_s = 0.0
         self.stopped: str | None = None
         self.dt = 0.0  # sim time between published states
+        self.authority: dict | None = None  # who held command authority as the run started
         self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
 
     def command_at(self, tau: float) -> dict[str, float]:
@@ -43,8 +48,30 @@ def _trim_controls(state: dict) -> dict[str, float]:
 
 
 def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool = True, say=print) -> Run:
-    clock = clock or maneuver.clock
+    """Fly the maneuver; with a server that has command authority, holding it for the run (given back after)."""
     info = client.info()
+    authority = "authority" in info
+    if authority:
+        client.become_commander(commander_id())
+        try:
+            client.authority("take", role="script")
+        except ControlError as e:
+            raise RunError(f"cannot take command authority for the run: {e}") from None
+    try:
+        return _fly(client, info, maneuver, clock or maneuver.clock, reset, say)
+    finally:
+        if authority:
+            try:
+                client.authority("release")
+            except ClientError:
+                pass  # lost meanwhile (an instructor took it): nothing to give back
+
+
+def commander_id() -> str:
+    return re.sub(r"[^A-Za-z0-9_.\-]", "_", f"script-{socket.gethostname()}-{os.getpid()}")
+
+
+def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say) -> Run:
     dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
     states = client.subscribe_state()
     # Stepping counts as running: a server in fallback (lost pilot, --cmd-timeout) steps too, and is resumed after.
@@ -58,8 +85,10 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
     run.states.append(start_state)
     run.dt = dt
+    run.authority = start_state.get("authority")
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
-        f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}")
+        f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}"
+        + (f"; command authority held by {run.authority['role']} {run.authority['src']}" if run.authority else ""))
     wall0 = time.monotonic()
     try:
         if clock == "lockstep":
