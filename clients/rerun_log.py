@@ -301,6 +301,7 @@ class StateLogger:
         self._n_modes: int | None = None
         self._last_flush_wall = clock()
         self._last_status: str | None = None
+        self._last_authority: dict | None = None
         self._last_seq: int | None = None
         self.last_t: float = 0.0
         # Figures the recorder reports (and benchmarks print).
@@ -388,6 +389,11 @@ class StateLogger:
         if status != self._last_status:
             self.event(f"status: {status}", "WARN" if status in ("diverged", "fallback") else "INFO", t=t)
             self._last_status = status
+        holder = state.get("authority")
+        if holder != self._last_authority:  # every change of command authority, at the sim time it took effect
+            who = f"{holder.get('role')} {holder.get('src')}" if isinstance(holder, dict) else "nobody"
+            self.event(f"authority: {who}", "INFO", t=t)
+            self._last_authority = holder
         if self._rows and (self._rows >= self.capacity or (
                 t - self._t[0] >= self.flush_period_s
                 and self._clock() - self._last_flush_wall >= self.min_flush_interval_s)):

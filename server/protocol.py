@@ -39,7 +39,11 @@ CONTROL_RESUME = "resume"
 CONTROL_RESET = "reset"
 CONTROL_TRIM = "trim"
 CONTROL_STEP = "step"
-CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+CONTROL_AUTHORITY = "authority"  # take / give back command authority (server/authority.py)
+CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_AUTHORITY)
+# The control requests that change the flight: only the authority holder's are served while someone holds it.
+FLIGHT_CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+SRC = "src"  # the commander id a command or control request carries (command authority)
 
 # One key chunk: no '/', no wildcards or zenoh-reserved characters.
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -104,6 +108,10 @@ class Keys:
             raise ValueError(f"unknown control {control!r}; known: {', '.join(CONTROLS)}")
         return f"{self.base}/ctl/{control}"
 
+    def commander(self, commander_id: str) -> str:
+        """Liveliness key of a script or instructor station (command authority: its loss is noticed)."""
+        return f"{self.base}/commander/{check_key_chunks(commander_id, 'commander id')}"
+
     def pilot(self, pilot_id: str) -> str:
         """Liveliness key of one pilot station (lost-pilot fallback, issue 6)."""
         return f"{self.base}/pilot/{check_key_chunks(pilot_id, 'pilot id')}"
@@ -138,6 +146,7 @@ STATE_ENVELOPE_FIELDS = (
     ("status", "", f"one of {', '.join(STATUSES)}"),
     ("cmd_id", "1", "id of the last applied command, or null"),
     ("wall_time", "s", "server wall clock (Unix time) when the state was published"),
+    ("authority", "", "command authority holder {src, role}, or null (nobody: every command applies)"),
 )
 
 # Physics fields every state message carries (the snapshot may add more).
@@ -160,9 +169,13 @@ REQUIRED_SENSORS = ("q_cockpit_radps",)
 
 
 def state_message(seq: int, status: str, cmd_id: int | None, wall_time_s: float,
-                  snapshot: dict[str, Any]) -> dict[str, Any]:
-    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`)."""
-    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id, "wall_time": wall_time_s}
+                  snapshot: dict[str, Any], authority: dict[str, str] | None = None) -> dict[str, Any]:
+    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`).
+
+    authority: the command authority holder {"src", "role"}, or None (nobody).
+    """
+    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id, "wall_time": wall_time_s,
+           "authority": authority}
     msg.update(snapshot)
     return msg
 
@@ -190,6 +203,7 @@ EVENT_ERROR = "error"
 EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
 EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
 EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
+EVENT_AUTHORITY = "authority"  # command authority changed hands (`holder`, `previous`)
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:
@@ -327,6 +341,7 @@ REJECT_WRONG_TYPE = "wrong_type"
 REJECT_OUT_OF_RANGE = "out_of_range"
 REJECT_BAD_ID = "bad_id"
 REJECT_STALE_ID = "stale_id"
+REJECT_NO_AUTHORITY = "no_authority"  # valid, but someone else holds command authority
 REJECT_REASONS = (
     REJECT_EMPTY,
     REJECT_TOO_LARGE,
@@ -343,7 +358,9 @@ REJECT_REASONS = (
     REJECT_OUT_OF_RANGE,
     REJECT_BAD_ID,
     REJECT_STALE_ID,
+    REJECT_NO_AUTHORITY,
 )
+MALFORMED_REASONS = REJECT_REASONS[:-1]  # all but no_authority: what is wrong with the message itself
 
 
 @dataclass(frozen=True)
@@ -371,6 +388,7 @@ class Command:
 
     values: dict[str, float]
     id: int | None = None
+    src: str | None = None  # the sender's commander id, if it gave one
 
 
 @dataclass(frozen=True)
@@ -449,9 +467,9 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
     if not isinstance(obj, dict):
         return Rejection(REJECT_NOT_OBJECT, f"payload is a JSON {type(obj).__name__}, not an object")
 
-    unknown = sorted(k for k in obj if k != CMD_ID and k not in spec.ranges)
+    unknown = sorted(k for k in obj if k not in (CMD_ID, SRC) and k not in spec.ranges)
     if unknown:
-        known = ", ".join([CMD_ID, *spec.ranges])
+        known = ", ".join([CMD_ID, SRC, *spec.ranges])
         return Rejection(REJECT_UNKNOWN_FIELD, f"unknown field {unknown[0][:40]!r}; known: {known}")
 
     cmd_id = obj.get(CMD_ID)
@@ -463,6 +481,10 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
         if last_id is not None and cmd_id <= last_id:
             return Rejection(REJECT_STALE_ID, f"id {cmd_id} not above last accepted id {last_id}")
 
+    src = obj.get(SRC)
+    if SRC in obj and not _is_commander_id(src):
+        return Rejection(REJECT_WRONG_TYPE, f"src must be a commander id (1-{MAX_SRC_LEN} characters of letters, "
+                                            f"digits, '_', '.', '-'), got {str(src)[:40]!r}")
     values: dict[str, float] = {}
     for wire, (lo, hi) in spec.ranges.items():
         if wire not in obj:
@@ -476,14 +498,23 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
         values[wire] = value
     if not values:
         return Rejection(REJECT_MISSING_FIELDS, f"no control field; expected one of {', '.join(spec.ranges)}")
-    return Command(values=values, id=cmd_id)
+    return Command(values=values, id=cmd_id, src=src)
 
 
-def command_payload(values: dict[str, float], cmd_id: int | None = None) -> bytes:
+MAX_SRC_LEN = 128
+
+
+def _is_commander_id(src: Any) -> bool:
+    return isinstance(src, str) and 0 < len(src) <= MAX_SRC_LEN and _CHUNK.match(src) is not None
+
+
+def command_payload(values: dict[str, float], cmd_id: int | None = None, src: str | None = None) -> bytes:
     """Client side: the JSON payload of a command."""
     msg: dict[str, Any] = {}
     if cmd_id is not None:
         msg[CMD_ID] = int(cmd_id)
+    if src is not None:
+        msg[SRC] = src
     msg.update({k: float(v) for k, v in values.items()})
     return encode(msg)
 
@@ -526,7 +557,7 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
     return out[0], out[1]
 
 
-def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
+def _parse_control_payload(payload: bytes | None, keep_src: bool = False) -> dict[str, Any]:
     if not payload:
         return {}
     if len(payload) > MAX_CMD_BYTES:
@@ -543,7 +574,22 @@ def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
         raise ValueError(f"bad request ({r.rejection.reason}): {r.rejection.detail}") from None
     if not isinstance(obj, dict):
         raise ValueError("request must be a JSON object")
+    if SRC in obj and not _is_commander_id(obj[SRC]):
+        raise ValueError(f"src must be a commander id (letters, digits, '_', '.', '-'), got {str(obj[SRC])[:40]!r}")
+    if keep_src:
+        return obj
+    obj.pop(SRC, None)  # every request may say who sends it (command authority); parsers never see it
     return obj
+
+
+def control_src(payload: bytes | None) -> str | None:
+    """The commander id a control request carries (`src`), or None; raises ValueError if malformed."""
+    return _parse_control_payload(payload, keep_src=True).get(SRC)
+
+
+def parse_authority_request(payload: bytes | None) -> dict[str, Any]:
+    """`ctl/authority` payload {"action": .., "src": .., "role": ..} as a dict (checked by server.authority)."""
+    return _parse_control_payload(payload, keep_src=True)
 
 
 def _reject_constant_value(name: str):

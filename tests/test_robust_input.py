@@ -156,7 +156,7 @@ def test_every_malformed_kind_is_rejected_counted_and_harmless(srv):
         states.wait_for(lambda s: s["cmd_id"] == good_id, timeout_s=5.0)
         before = wait_diag(diag, lambda d: d["cmds_accepted"] >= 1)
         kinds = malformed_kinds(good_id)
-        assert len({reason for _, _, reason in kinds}) == len(P.REJECT_REASONS)  # every reason exercised
+        assert len({reason for _, _, reason in kinds}) == len(P.MALFORMED_REASONS)  # every reason exercised
         assert len(kinds) >= 16
         for _, payload, reason in kinds:  # our expectations agree with the pure validator
             got = P.validate_command(payload, SPEC, good_id)

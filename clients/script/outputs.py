@@ -18,7 +18,9 @@ def flatten(state: dict, prefix: str = "") -> dict[str, object]:
     out: dict[str, object] = {}
     for k, v in state.items():
         key = f"{prefix}{k}"
-        if isinstance(v, dict):
+        if not prefix and k == "authority":  # who held command authority: one text column, "" for nobody
+            out[key] = f"{v.get('role')} {v.get('src')}" if isinstance(v, dict) else ""
+        elif isinstance(v, dict):
             out.update(flatten(v, key + "."))
         elif isinstance(v, list):
             for i, x in enumerate(v):
@@ -37,7 +39,7 @@ def table(run: Run) -> dict[str, np.ndarray]:
     cols["tau"] = t - run.t0
     for name in names:
         vals = [r.get(name) for r in rows]
-        if name == "status":
+        if name in ("status", "authority"):
             cols[name] = np.array(vals, dtype=str)
         elif name == "cmd_id":
             cols[name] = np.array([-1 if v is None else v for v in vals], dtype=np.int64)
