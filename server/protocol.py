@@ -120,6 +120,10 @@ class Keys:
     def pilot_any(self) -> str:
         return f"{self.base}/pilot/*"
 
+    @property
+    def commander_any(self) -> str:
+        return f"{self.base}/commander/*"
+
     def as_dict(self) -> dict[str, str]:
         keys = {k: getattr(self, k) for k in ("state", "cmd", "diag", "event", "info", "alive")}
         keys.update({f"ctl/{c}": self.ctl(c) for c in CONTROLS})

@@ -20,8 +20,8 @@ P = {prefix}/{name}:
               server's liveliness token P/alive (query, subscribe, and the
               discovery query {prefix}/*/alive)
     pilot     everything an observer may, plus put P/cmd, query the
-              concrete control keys P/ctl/<control>, declare a liveliness
-              token P/pilot/<id>
+              concrete control keys P/ctl/<control> (P/ctl/authority too),
+              declare a liveliness token P/pilot/<id> or P/commander/<id>
 
 Everything else is denied: other keys, wildcard puts or queries (a rule
 allows a message only if one of its key expressions *includes* the
@@ -113,6 +113,8 @@ def pilot_rules(keys: P.Keys) -> list[dict[str, Any]]:
         _rule("pilot-control-query", ["query"], "ingress", controls),
         _rule("pilot-control-reply", ["reply"], "egress", controls),
         _rule("pilot-presence", ["liveliness_token"], "ingress", [keys.pilot_any]),
+        # Scripts and instructor stations taking command authority hold P/commander/<id> (pilot role only).
+        _rule("commander-presence", ["liveliness_token"], "ingress", [keys.commander_any]),
     ]
 
 

@@ -107,7 +107,7 @@ def test_acl_is_deny_by_default_and_names_concrete_keys():
     assert not any(m in ("put", "query") and f == "ingress" and k != KEYS.info for m, f, k in allowed_to_observer)
     # Wildcards only where a client legitimately uses one: server discovery.
     wild = {k for r in acl["rules"] for k in r["key_exprs"] if "*" in k}
-    assert wild == {P.alive_selector(KEYS.prefix), KEYS.pilot_any}
+    assert wild == {P.alive_selector(KEYS.prefix), KEYS.pilot_any, KEYS.commander_any}
     assert {k for r in pilot_rules for k in by_id[r]["key_exprs"] if "/ctl/" in k} == {KEYS.ctl(c) for c in P.CONTROLS}
 
 
