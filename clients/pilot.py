@@ -168,6 +168,7 @@ class PilotStation:
         else:
             self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
         self._last_take = -math.inf
+        self._shown_holder: dict | None = None
         self.authority_note = ""
 
     def _on_state(self, state: dict) -> None:  # zenoh thread: keep it short
@@ -255,6 +256,10 @@ class PilotStation:
     def tick(self, dt: float) -> None:
         cmd = self.command(dt)
         self._maybe_take(cmd)
+        holder = self.holder()
+        if self.authority_supported and holder != self._shown_holder:  # the console says it too
+            self._shown_holder = holder
+            print(f"flexflight pilot: {self.authority_line()[0]}", flush=True)
         cmd_id = self.client.send_command(**cmd)
         self.health.on_sent(cmd_id)
         self.commands_sent += 1

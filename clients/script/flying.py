@@ -98,11 +98,15 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say)
     except KeyboardInterrupt:  # Ctrl-C / SIGTERM: keep what was flown
         run.stopped = "interrupted"
     finally:
-        client.send_command(**run.trim)  # controls back to trim whatever happened
+        client.send_command(**run.trim)  # controls back to trim whatever happened (refused if no longer ours)
         run.wall_s = time.monotonic() - wall0
         _collect(run, states, run.states[-1]["seq"] if clock == "lockstep" else None)
         if clock == "lockstep" and was_running:
-            client.resume()
+            try:
+                client.resume()
+            except ControlError:
+                if run.stopped is None or "authority" not in run.stopped:
+                    raise  # the new holder decides whether it runs
     return run
 
 
@@ -123,7 +127,12 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
         cmd_id = client.send_command(**cmd)
         run.cmd_tau.append(tau)
         run.cmd_values.append(cmd)
-        reply = client.control("step", {"n": per_cmd})
+        try:
+            reply = client.control("step", {"n": per_cmd})
+        except ControlError:
+            if _authority_lost(client, run, states.latest):
+                return
+            raise
         state = reply["state"]
         if state.get("cmd_id") != cmd_id:
             run.cmd_unconfirmed += 1
@@ -132,6 +141,18 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
         if state.get("status") == "diverged":
             run.stopped = f"diverged at t={state['t']:.3f} s"
             return
+
+
+def _authority_lost(client, run: Run, state: dict | None) -> bool:
+    """Someone (an instructor) took command authority from the script: stop flying, keep what was flown."""
+    if client.src is None or not run.authority or run.authority.get("src") != client.src:
+        return False
+    holder = (state or {}).get("authority") or {}
+    if holder.get("src") == client.src:
+        return False
+    who = f"{holder.get('role')} {holder.get('src')}" if holder else "nobody (it lapsed)"
+    run.stopped = f"command authority taken at t={(state or {}).get('t', float('nan')):.3f} s, now held by {who}"
+    return True
 
 
 def _fly_realtime(client, run: Run, states) -> None:
@@ -145,6 +166,8 @@ def _fly_realtime(client, run: Run, states) -> None:
             return
         if latest.get("status") == "diverged":
             run.stopped = f"diverged at t={latest['t']:.3f} s"
+            return
+        if _authority_lost(client, run, latest):
             return
         cmd = run.command_at(tau + period / 2)  # centre of the hold interval
         client.send_command(**cmd)
