@@ -331,6 +331,18 @@ class Client:
         """Lockstep (server paused): advance n steps; returns the resulting state."""
         return self.control(P.CONTROL_STEP, {"n": int(n)}, timeout_s)["state"]
 
+    def step_with(self, n: int, controls: dict[str, float], timeout_s: float | None = None) -> tuple[dict[str, Any], int]:
+        """Lockstep: apply this command, then advance n steps, in one request (nothing can come between).
+
+        Returns (resulting state, the command's id).  Needs a server whose
+        info `features` list "step_cmd".
+        """
+        cmd_id = self.next_command_id()
+        cmd = {P.CMD_ID: cmd_id, **{k: float(v) for k, v in controls.items()}}
+        reply = self.control(P.CONTROL_STEP, {"n": int(n), P.STEP_CMD: cmd}, timeout_s)
+        self.last_cmd_id = cmd_id
+        return reply["state"], cmd_id
+
     # ------------------------------------------------------------ lifetime
     def close(self) -> None:
         if self._token is not None:

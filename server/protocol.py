@@ -528,15 +528,34 @@ MAX_LOCKSTEP_STEPS = 1_000_000  # per `ctl/step` query
 
 
 def parse_step_request(payload: bytes | None) -> int:
-    """`ctl/step` payload {"n": int} (default 1) -> n; raises ValueError."""
+    """`ctl/step` payload {"n": int, "cmd": {...}} (n default 1) -> n; raises ValueError."""
     obj = _parse_control_payload(payload)
     n = obj.get("n", 1)
     if type(n) is not int or not 1 <= n <= MAX_LOCKSTEP_STEPS:
         raise ValueError(f"n must be an integer in [1, {MAX_LOCKSTEP_STEPS}], got {str(n)[:40]}")
-    unknown = set(obj) - {"n"}
+    unknown = set(obj) - {"n", STEP_CMD}
     if unknown:
-        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n")
+        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n, {STEP_CMD}")
     return n
+
+
+STEP_CMD = "cmd"  # a command riding on ctl/step: applied before the first of its steps, atomically
+
+
+def step_command(payload: bytes | None) -> bytes | None:
+    """The command a `ctl/step` request carries, as a P/cmd payload (to validate like any command), or None.
+
+    Its `src` is the request's unless it names its own.
+    """
+    obj = _parse_control_payload(payload, keep_src=True)
+    cmd = obj.get(STEP_CMD)
+    if cmd is None:
+        return None
+    if not isinstance(cmd, dict):
+        raise ValueError(f"{STEP_CMD} must be a command object like P/cmd's, got {type(cmd).__name__}")
+    if SRC in obj and SRC not in cmd:
+        cmd = {**cmd, SRC: obj[SRC]}
+    return encode(cmd)
 
 
 def parse_empty_request(payload: bytes | None, control: str) -> None:

@@ -36,7 +36,9 @@ class Run:
         self.wall_s = 0.0
         self.stopped: str | None = None
         self.dt = 0.0  # sim time between published states
+        self.seq0 = 0  # seq of the start state: nothing published before it belongs to the run
         self.authority: dict | None = None  # who held command authority as the run started
+        self.features: tuple[str, ...] = ()  # the server's (info `features`)
         self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
 
     def command_at(self, tau: float) -> dict[str, float]:
@@ -84,8 +86,10 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say)
     states.drain()
     run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
     run.states.append(start_state)
+    run.seq0 = int(start_state["seq"])
     run.dt = dt
     run.authority = start_state.get("authority")
+    run.features = tuple(info.get("features", ()))
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
         f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}"
         + (f"; command authority held by {run.authority['role']} {run.authority['src']}" if run.authority else ""))
@@ -121,19 +125,24 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
     m = run.maneuver
     per_cmd = max(1, round(1.0 / (m.command_rate_hz * dt)))
     n_cmds = math.ceil(m.duration_s / (per_cmd * dt) - 1e-9)
+    # A command riding on the step request is applied before its steps whatever the load; older servers:
+    # send it first on P/cmd (the step reply's cmd_id then says whether it made it in time).
+    atomic = "step_cmd" in run.features
     for i in range(n_cmds):
         tau = i * per_cmd * dt
         cmd = run.command_at(tau)
-        cmd_id = client.send_command(**cmd)
         run.cmd_tau.append(tau)
         run.cmd_values.append(cmd)
         try:
-            reply = client.control("step", {"n": per_cmd})
+            if atomic:
+                state, cmd_id = client.step_with(per_cmd, cmd)
+            else:
+                cmd_id = client.send_command(**cmd)
+                state = client.control("step", {"n": per_cmd})["state"]
         except ControlError:
             if _authority_lost(client, run, states.latest):
                 return
             raise
-        state = reply["state"]
         if state.get("cmd_id") != cmd_id:
             run.cmd_unconfirmed += 1
         run.states.append(state)  # the stream has it too; _collect dedups by seq
@@ -161,6 +170,9 @@ def _fly_realtime(client, run: Run, states) -> None:
     next_wall = time.monotonic()
     while True:
         latest = states.latest
+        if latest is None or latest["seq"] < run.seq0:  # still a state from before the start (reset)
+            time.sleep(0.001)
+            continue
         tau = float(latest["t"]) - run.t0
         if tau >= m.duration_s:
             return
@@ -193,7 +205,9 @@ def _collect(run: Run, states, last_seq: int | None) -> None:
     while time.monotonic() < deadline and (last_seq is None or stream_max < last_seq):
         for s in states.drain():
             stream_max = max(stream_max, s["seq"])
-            if run.t0 <= s["t"] <= t_end:
+            # seq never goes back (reset included): a lower one was published before the run's start state,
+            # perhaps with a sim time inside the window (a young server, reset), delivered late under load.
+            if s["seq"] >= run.seq0 and run.t0 <= s["t"] <= t_end:
                 got.setdefault(s["seq"], s)
         time.sleep(0.01)
     kept: list[dict] = []
