@@ -171,6 +171,8 @@ def _fly_realtime(client, run: Run, states) -> None:
     while True:
         latest = states.latest
         if latest is None or latest["seq"] < run.seq0:  # still a state from before the start (reset)
+            if time.monotonic() - next_wall > client.timeout_s:
+                raise RunError(f"no state from the server for {client.timeout_s:g} s")
             time.sleep(0.001)
             continue
         tau = float(latest["t"]) - run.t0
