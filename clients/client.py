@@ -307,7 +307,16 @@ class Client:
             payload[A.SRC] = self.src
         if role is not None:
             payload["role"] = role
-        return self.query(f"{self.keys.base}/ctl/{A.CONTROL_AUTHORITY}", payload, timeout_s)
+        key = f"{self.keys.base}/ctl/{A.CONTROL_AUTHORITY}"
+        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
+        while True:
+            try:
+                return self.query(key, payload, timeout_s)
+            except ControlError as e:
+                # Our token was declared a moment ago: the server may not have seen it yet.
+                if action != "take" or "liveliness token" not in str(e) or time.monotonic() >= deadline:
+                    raise
+            time.sleep(0.05)
 
     def info(self, timeout_s: float | None = None) -> dict[str, Any]:
         return self.query(self.keys.info, None, timeout_s)

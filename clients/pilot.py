@@ -24,6 +24,7 @@ import os
 import re
 import socket
 import sys
+import threading
 import time
 
 from flexflight.clients import pilot_mapping as PM
@@ -93,27 +94,33 @@ class LinkHealth:
     def __init__(self):
         self.arrivals: collections.deque = collections.deque(maxlen=2000)
         self.sent: dict[int, float] = {}
+        self._lock = threading.Lock()  # `sent` is touched by zenoh's thread and the station's
         self.echo_ms: float | None = None
         self.last_state_wall: float | None = None
 
-    def on_state(self, state: dict) -> None:
+    def on_state(self, state: dict) -> None:  # zenoh's thread
         now = time.monotonic()
         self.arrivals.append(now)
         self.last_state_wall = now
-        sent = self.sent.pop(state.get("cmd_id"), None) if state.get("cmd_id") is not None else None
-        if sent is not None:
-            self.echo_ms = 1e3 * (now - sent)
-            for k in [k for k in self.sent if k < state["cmd_id"]]:
-                del self.sent[k]
+        if state.get("cmd_id") is None:
+            return
+        with self._lock:
+            sent = self.sent.pop(state["cmd_id"], None)
+            if sent is not None:
+                self.echo_ms = 1e3 * (now - sent)
+                for k in [k for k in self.sent if k < state["cmd_id"]]:
+                    del self.sent[k]
 
-    def on_sent(self, cmd_id: int) -> None:
-        self.sent[cmd_id] = time.monotonic()
-        if len(self.sent) > 500:
-            self.sent.pop(next(iter(self.sent)))
+    def on_sent(self, cmd_id: int) -> None:  # the station's thread
+        with self._lock:
+            self.sent[cmd_id] = time.monotonic()
+            if len(self.sent) > 500:
+                self.sent.pop(next(iter(self.sent)))
 
     def state_rate_hz(self) -> float:
         now = time.monotonic()
-        return float(sum(1 for t in self.arrivals if now - t <= 1.0))
+        arrivals = tuple(self.arrivals)  # one atomic copy: zenoh's thread appends meanwhile
+        return float(sum(1 for t in arrivals if now - t <= 1.0))
 
     def age_ms(self) -> float | None:
         return None if self.last_state_wall is None else 1e3 * (time.monotonic() - self.last_state_wall)

@@ -18,6 +18,7 @@ import signal
 import subprocess
 import sys
 import time
+import uuid
 
 import numpy as np
 import pytest
@@ -46,8 +47,9 @@ def test_readme_full_session(tmp_path):
     (clone / "examples").symlink_to(REPO / "examples")
     assert not (clone / "runs").exists()
 
+    prefix = f"ffreadme-{uuid.uuid4().hex[:8]}"
     srv = start_server(tmp_path, command=[sys.executable, "-m", "flexflight.server.cli", *serve[1:], "--listen",
-                                          "{endpoint}", "--prefix", f"ffreadme-{os.getpid()}", "--name", "b1"])
+                                          "{endpoint}", "--prefix", prefix, "--name", "b1"], prefix=prefix, name="b1")
     conn = ["--connect", srv.endpoint, "--prefix", srv.prefix, "--name", srv.name]
     ff = [sys.executable, "-m", "flexflight.server.cli"]
 
