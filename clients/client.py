@@ -295,6 +295,16 @@ class Client:
         self._token = self.session.liveliness().declare_token(token_key or self.commander_key(commander_id))
         self.src = commander_id
 
+    def drop_commander(self) -> None:
+        """Undeclare the commander token (the server then sees this commander gone)."""
+        if self._token is not None:
+            try:
+                self._token.undeclare()
+            except zenoh.ZError:
+                pass
+            self._token = None
+        self.src = None
+
     def authority(self, action: str = "query", role: str | None = None, timeout_s: float | None = None) -> dict[str, Any]:
         """P/ctl/authority: action 'take' (with role), 'release' or 'query'; the reply has `holder`.
 
@@ -354,12 +364,7 @@ class Client:
 
     # ------------------------------------------------------------ lifetime
     def close(self) -> None:
-        if self._token is not None:
-            try:
-                self._token.undeclare()
-            except zenoh.ZError:
-                pass
-            self._token = None
+        self.drop_commander()
         for stream in self._streams:
             stream.close()
         self._streams.clear()

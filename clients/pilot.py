@@ -330,6 +330,8 @@ class PilotStation:
         try:
             if self.token is not None:
                 self.token.undeclare()
+            if self.authority_supported:
+                self.client.drop_commander()  # our P/pilot/<id> token: the station is gone
         except Exception:  # noqa: BLE001 - session may already be closing
             pass
         self.states.close()
