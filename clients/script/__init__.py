@@ -26,15 +26,17 @@ from flexflight.clients.script.flying import Run, fly
 from flexflight.clients.script.freqresp import analytic_response, bode_plot, estimate_frequency_response
 from flexflight.clients.script.linear import compare_linear, linear_setup, simulate_linear
 from flexflight.clients.script.outputs import flatten, summary, table, write_outputs
+from flexflight.server.vehicle.shipped import maneuver_path
 
 __all__ = ["Run", "fly", "table", "flatten", "write_outputs", "summary", "compare_linear", "linear_setup",
            "simulate_linear", "estimate_frequency_response", "analytic_response", "bode_plot", "run", "add_arguments"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("maneuver", metavar="FILE.yaml", help="maneuver file (see examples/maneuvers/)")
+    parser.add_argument("maneuver", metavar="MANEUVER",
+                        help="maneuver file, or a shipped example by name (elevator_doublet, elevator_3211, ...)")
     add_connection_arguments(parser)
-    parser.add_argument("--out", "-o", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
+    parser.add_argument("-o", "--out", metavar="PATH", help="write PATH.csv and PATH.npz (default: runs/<file stem>)")
     parser.add_argument("--clock", choices=M.CLOCKS, help="override the file's clock (lockstep or realtime)")
     parser.add_argument("--no-reset", action="store_true", help="start from the current state, not a reset to trim")
     parser.add_argument("--compare-linear", action="store_true",
@@ -43,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="from an elevator sweep: plot estimated vs analytic q_cockpit/elevator response")
     parser.add_argument("--vehicle", metavar="FILE",
                         help="vehicle file for the linear model (default: vehicles/<server's vehicle>.yaml)")
-    parser.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
 
 
 def run(args) -> int:
@@ -52,8 +54,8 @@ def run(args) -> int:
 
     def before() -> None:  # input file and output paths, before waiting for any server
         try:
-            plan["maneuver"] = M.load(args.maneuver)
-        except M.ManeuverError as e:
+            plan["maneuver"] = M.load(maneuver_path(args.maneuver))
+        except (M.ManeuverError, FileNotFoundError) as e:
             raise UsageError(e) from None
         plan["out"] = output_path(args.out or Path("runs") / Path(args.maneuver).stem, "output")
         if args.bode:
