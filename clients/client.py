@@ -338,7 +338,7 @@ class Client:
         return self.control(P.CONTROL_RESUME)
 
     def reset(self) -> dict[str, Any]:
-        """Back to the initial trim; returns the reply (with `state`)."""
+        """Back to the current trim (start-up, or the latest trim()); returns the reply (with `state`)."""
         return self.control(P.CONTROL_RESET)
 
     def trim(self, altitude_m: float | None = None, mach: float | None = None, timeout_s: float | None = None) -> dict[str, Any]:

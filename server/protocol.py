@@ -394,6 +394,7 @@ class Command:
 class Rejection:
     reason: str  # one of REJECT_REASONS
     detail: str
+    src: str | None = None  # the sender's commander id, when it gave one (told in the cmd_rejected event)
 
 
 class _Reject(Exception):

@@ -13,6 +13,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from flexflight.server import authority as A
 from flexflight.server import protocol as P
 from flexflight.server.core import inputs as I
 from flexflight.server.runtime.inbox import CommandInbox
@@ -33,7 +34,8 @@ class Settings:
 
 class Controls:
     def __init__(self, sim, keys: P.Keys, settings: Settings, supervisor: Supervisor, publisher: Publisher,
-                 pacer: Pacer, inbox: CommandInbox, step_once: Callable[[], bool], stopping: Callable[[], bool]):
+                 pacer: Pacer, inbox: CommandInbox, step_once: Callable[[], bool], stopping: Callable[[], bool],
+                 take_commands: Callable[[], None] = lambda: None):
         self.sim = sim
         self.keys = keys
         self.settings = settings
@@ -43,6 +45,7 @@ class Controls:
         self.inbox = inbox
         self.step_once = step_once
         self.stopping = stopping
+        self.take_commands = take_commands  # the pending command to the simulation now (ctl/step's own)
         snap = sim.snapshot()
         self.trim_condition = {"altitude_m": snap["altitude_m"], "mach": snap["mach"]}
         self.handlers: dict[str, Callable[[bytes], dict[str, Any]]] = {
@@ -51,6 +54,7 @@ class Controls:
             P.CONTROL_RESET: self.reset,
             P.CONTROL_TRIM: self.trim,
             P.CONTROL_STEP: self.step,
+            P.CONTROL_AUTHORITY: self.authority,
         }
         # For `info`: static, and ~20 kB of JSON for a vehicle with mode shapes (0.5 ms to encode): encoded once,
         # spliced into each reply, so info queries cost the loop no more than before.
@@ -63,6 +67,11 @@ class Controls:
         if handler is None:
             return P.reply_error(f"unknown control {control[:40]!r}; known: {', '.join(P.CONTROLS)}")
         try:
+            if control in P.FLIGHT_CONTROLS:  # while someone holds command authority, only they change the flight
+                src = P.control_src(payload)
+                if not self.supervisor.allows(src):
+                    return P.reply_error(f"ctl/{control} refused ({P.REJECT_NO_AUTHORITY}): "
+                                         f"{self.supervisor.authority.refusal(src)}")
             return handler(payload)
         except ValueError as e:
             return P.reply_error(str(e))
@@ -87,7 +96,8 @@ class Controls:
     def reset(self, payload: bytes) -> dict[str, Any]:
         P.parse_empty_request(payload, P.CONTROL_RESET)
         self.sim.reset()
-        self._restarted(P.EVENT_RESET, "reset to the initial trim")
+        c = self.trim_condition  # the current trim: the start-up one, or the latest ctl/trim's
+        self._restarted(P.EVENT_RESET, f"reset to the current trim (altitude {c['altitude_m']:g} m, Mach {c['mach']:g})")
         return P.reply_ok(status=self.supervisor.status, state=self.publisher.last_state)
 
     def trim(self, payload: bytes) -> dict[str, Any]:
@@ -108,6 +118,12 @@ class Controls:
         if not sup.paused or sup.diverged:
             hint = "reset or trim first" if sup.diverged else "call ctl/pause first"
             return P.reply_error(f"ctl/step works only while paused (status {sup.status}); {hint}")
+        command = P.step_command(payload)
+        if command is not None:  # applied before the first step: nothing sent meanwhile can come between
+            outcome = self.inbox.offer(P.validate_command(command, self.inbox.spec, self.inbox.last_id))
+            if isinstance(outcome, P.Rejection):
+                return P.reply_error(f"command rejected ({outcome.reason}): {outcome.detail}")
+            self.take_commands()
         done = 0
         while done < n and not self.stopping() and self.step_once():
             done += 1
@@ -117,6 +133,16 @@ class Controls:
         if self.publisher.since_state:  # the reply's state is always a published one
             self.publisher.state()
         return P.reply_ok(steps=done, state=self.publisher.last_state)
+
+    def authority(self, payload: bytes) -> dict[str, Any]:
+        sup = self.supervisor
+        previous = sup.authority.holder
+        ok, message, notices = sup.authority_request(P.parse_authority_request(payload))
+        if sup.authority.holder != previous:
+            self.inbox.take()  # accepted under the old holder but not applied yet: not the new holder's commands
+        self.publisher.announce(notices)
+        described = sup.authority.describe()
+        return P.reply_ok(message=message, **described) if ok else {**P.reply_error(message), **described}
 
     def _restarted(self, kind: str, message: str) -> None:
         notices = self.supervisor.restarted(kind, message)
@@ -164,6 +190,8 @@ class Controls:
             fallback=sup.fallback_reason,
             cmd_timeout_s=sup.cmd_timeout_s,
             pilots=sorted(sup.pilots),
+            features=["authority", "step_cmd"],
+            authority={**sup.authority.describe(), "roles": list(A.ROLES), "rules": list(A.RULES)},
             trim_condition=dict(self.trim_condition),
             keys=self.keys.as_dict(),
             **({"geometry": self.geometry} if geometry else {}),

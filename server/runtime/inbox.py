@@ -35,8 +35,9 @@ class CommandInbox:
     that update, at most once.  Never raises.
     """
 
-    def __init__(self, spec: P.CommandSpec):
+    def __init__(self, spec: P.CommandSpec, authority=None):
         self.spec = spec
+        self.authority = authority  # server.authority.Authority: whose commands apply (None: everyone's)
         self._lock = threading.Lock()
         self.received = 0
         self.accepted = 0
@@ -60,26 +61,30 @@ class CommandInbox:
             result = P.Rejection(P.REJECT_BAD_JSON, f"unreadable payload: {type(e).__name__}")
         self.offer(result)
 
-    def offer(self, result: P.Command | P.Rejection) -> None:
-        """Count one validated message; keep it if valid (also for in-process callers)."""
+    def offer(self, result: P.Command | P.Rejection) -> P.Command | P.Rejection:
+        """Count one validated message; keep it if valid (also for in-process callers).  Returns the outcome."""
         with self._lock:
             self.received += 1
             if isinstance(result, P.Command) and result.id is not None and self.last_id is not None \
                     and result.id <= self.last_id:  # validated against an older last_id by a concurrent thread
-                result = P.Rejection(P.REJECT_STALE_ID, f"id {result.id} not above last accepted id {self.last_id}")
+                result = P.Rejection(P.REJECT_STALE_ID, f"id {result.id} not above last accepted id {self.last_id}",
+                                     result.src)
+            if isinstance(result, P.Command) and self.authority is not None and not self.authority.allows(result.src):
+                result = P.Rejection(P.REJECT_NO_AUTHORITY, self.authority.refusal(result.src), result.src)
             if isinstance(result, P.Rejection):
                 self.rejected[result.reason] += 1
                 if len(self.rejections) < REJECTIONS_KEPT:
                     self.rejections.append(result)
                 else:
                     self.rejections_untold += 1
-                return
+                return result
             self.accepted += 1
             self._values.update(result.values)
             self._id = result.id
             if result.id is not None:
                 self.last_id = result.id
             self._fresh = True
+            return result
 
     def take(self) -> tuple[dict[str, float], int | None] | None:
         """(values, id of the latest command) accepted since the last take, or None."""
@@ -102,18 +107,22 @@ class CommandInbox:
 
 
 class PilotChanges:
-    """P/pilot/** liveliness changes, recorded by zenoh's thread for the loop: (present, pilot id, seen at)."""
+    """P/pilot/** liveliness changes, recorded by zenoh's thread for the loop: (present, pilot id, seen at).
 
-    def __init__(self, keys: P.Keys, clock=time.perf_counter):
+    id_of: the id in a token's key (default the pilot's; P/commander/<id> for scripts and instructors).
+    """
+
+    def __init__(self, keys: P.Keys, clock=time.perf_counter, id_of=None):
         self.keys = keys
         self.clock = clock
+        self.id_of = id_of or keys.pilot_id
         self._changes: collections.deque = collections.deque()
 
     def on_sample(self, sample: zenoh.Sample) -> None:
         self.note(sample.kind == zenoh.SampleKind.PUT, str(sample.key_expr))
 
     def note(self, present: bool, key: str) -> None:
-        self._changes.append((present, self.keys.pilot_id(key), self.clock()))
+        self._changes.append((present, self.id_of(key), self.clock()))
 
     def pop(self) -> list[tuple[bool, str, float]]:
         out = []
@@ -125,8 +134,10 @@ class PilotChanges:
         return bool(self._changes)
 
 
-def declare(session: zenoh.Session, keys: P.Keys, inbox: CommandInbox, pilots: PilotChanges) -> list:
-    """Subscribe the inbox to P/cmd and the pilot record to P/pilot/**; returns the handles to keep."""
+def declare(session: zenoh.Session, keys: P.Keys, inbox: CommandInbox, pilots: PilotChanges,
+            commanders: PilotChanges | None = None) -> list:
+    """Subscribe the inbox to P/cmd, the pilot record to P/pilot/** (and commanders to P/commander/**);
+    returns the handles to keep."""
     # Direct (not indirect): run in the receiving network thread, so a command
     # is counted and pending before any query sent after it reaches the loop
     # (lockstep: "send a command, then step" applies it first), and a
@@ -135,4 +146,8 @@ def declare(session: zenoh.Session, keys: P.Keys, inbox: CommandInbox, pilots: P
     # history: pilots already flying when the server starts count as seen
     pilot_sub = session.liveliness().declare_subscriber(
         keys.pilot_all, zenoh.handlers.Callback(pilots.on_sample, indirect=False), history=True)
-    return [cmd_sub, pilot_sub]
+    subs = [cmd_sub, pilot_sub]
+    if commanders is not None:
+        subs.append(session.liveliness().declare_subscriber(
+            keys.commander_all, zenoh.handlers.Callback(commanders.on_sample, indirect=False), history=True))
+    return subs

@@ -105,7 +105,7 @@ class Publisher:
         sup = self.supervisor
         self.since_state = 0
         wall_time = self.wall()  # lets a client tell what had been published by a given moment
-        msg = P.state_message(self.seq, sup.status, sup.cmd_id, wall_time, self.sim.snapshot())
+        msg = P.state_message(self.seq, sup.status, sup.cmd_id, wall_time, self.sim.snapshot(), sup.authority.to_state())
         try:
             payload = P.encode_state(msg)
         except P.NonFiniteError as e:
@@ -115,7 +115,8 @@ class Publisher:
                 self.announce(sup.diverge(f"non-finite value in {e.path}", variable=e.path, publish_state=False))
             if self.last_state is None:
                 return None
-            msg = {**self.last_state, "seq": self.seq, "status": sup.status, "wall_time": wall_time}
+            msg = {**self.last_state, "seq": self.seq, "status": sup.status, "wall_time": wall_time,
+                   "authority": sup.authority.to_state()}
             payload = P.encode_state(msg)
         (self.sinks.state_lockstep if sup.paused else self.sinks.state).put(payload)
         self.seq += 1
@@ -154,4 +155,5 @@ class Publisher:
     def rejections(self, rejections: list[P.Rejection], untold: int) -> None:
         self.limiter.suppressed += untold
         for r in rejections:
-            self.event(P.EVENT_CMD_REJECTED, f"command rejected ({r.reason}): {r.detail}", reason=r.reason)
+            sender = {"src": r.src} if r.src is not None else {}  # so a sender can pick out its own
+            self.event(P.EVENT_CMD_REJECTED, f"command rejected ({r.reason}): {r.detail}", reason=r.reason, **sender)

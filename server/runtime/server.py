@@ -39,8 +39,10 @@ class SimServer:
         self.publish_every = publish_every
         self.pacer = Pacer(sim.dt, clock, speed, max_catchup_s)
         self.supervisor = Supervisor(sim, paused=paused, cmd_timeout_s=cmd_timeout_s)
-        self.inbox = inbox_.CommandInbox(P.CommandSpec.from_controls((c.wire_name, c.kind) for c in sim.vehicle.controls))
+        self.inbox = inbox_.CommandInbox(P.CommandSpec.from_controls((c.wire_name, c.kind) for c in sim.vehicle.controls),
+                                         self.supervisor.authority)
         self.pilots = inbox_.PilotChanges(keys)
+        self.commanders = inbox_.PilotChanges(keys, id_of=keys.commander_id)
         self.publisher = publisher_.Publisher(sim, self.supervisor, keys.name, log)
         # Touch every kernel now, so the first paced step does not pay numba's
         # cache load (~0.1 s) and start with an overrun.  reset() restores the
@@ -48,7 +50,8 @@ class SimServer:
         sim.step(1)
         sim.reset()
         self.controls = Controls(sim, keys, Settings(clock, speed, publish_every), self.supervisor, self.publisher,
-                                 self.pacer, self.inbox, self.step_once, lambda: self.stop_reason is not None)
+                                 self.pacer, self.inbox, self.step_once, lambda: self.stop_reason is not None,
+                                 take_commands=self.take_commands)
         self.reports = Reports(sim, self.pacer, self.supervisor, self.inbox, speed)
         self.stop_reason: str | None = None
         self.session: zenoh.Session | None = None
@@ -58,7 +61,7 @@ class SimServer:
         """Open the session and declare every key; raises zenoh.ZError."""
         s = self.session = zenoh.open(self.zenoh_config)
         self.publisher.sinks = publisher_.declare(s, self.keys)
-        self._subscriptions = inbox_.declare(s, self.keys, self.inbox, self.pilots)
+        self._subscriptions = inbox_.declare(s, self.keys, self.inbox, self.pilots, self.commanders)
         self.queries = Queries(s, self.keys, self.controls, self.log)
         self.alive_token = s.liveliness().declare_token(self.keys.alive)
 
@@ -137,6 +140,9 @@ class SimServer:
         if self.pilots:
             for present, pilot_id, seen_at in self.pilots.pop():
                 self.publisher.announce(self.supervisor.pilot_changed(present, pilot_id, seen_at))
+        if self.commanders:
+            for present, commander_id, seen_at in self.commanders.pop():
+                self.publisher.announce(self.supervisor.commander_changed(present, commander_id, seen_at))
         taken = self.inbox.take()
         if taken is not None:
             values, cmd_id = taken

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from flexflight.server import protocol as P
+from flexflight.server.authority import Authority, Holder
+from flexflight.server.authority import parse_request as parse_authority_request
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,8 @@ class Supervisor:
         self.fallback_reason: str | None = None  # lost pilot / command timeout: holding trim
         self.fallbacks = 0
         self.pilots: set[str] = set()  # ids of the pilot stations present now
+        self.commanders: set[str] = set()  # ids of the P/commander/<id> tokens present (scripts, instructors)
+        self.authority = Authority()  # who may command (server/authority.py)
         self.pilot_seen = False
         self.cmd_id: int | None = None  # id of the last applied command
         # Command timeout, counted in steps (sim time, exact in lockstep).
@@ -85,11 +89,57 @@ class Supervisor:
             self.pilots.discard(pilot_id)
             notices = [Notice(P.EVENT_PILOT, f"pilot {pilot_id} gone ({len(self.pilots)} present)",
                               status_change=False, publish_state=False, extra={"pilot": pilot_id, "present": False})]
-            if not self.pilots:
+            lost = self._holder_lost(pilot_id, seen_at)
+            if lost:
+                notices += lost
+            elif not self.pilots and self.authority.holder is None:  # someone holds authority: they fly on
                 notices += self._enter_fallback(f"pilot {pilot_id} lost (its liveliness token went)",
                                                 detected_after_s=self.clock() - seen_at)
             return notices
         return []
+
+    # ------------------------------------------------------------ command authority
+    def commander_changed(self, present: bool, commander_id: str, seen_at: float) -> list[Notice]:
+        """A script's or instructor station's token P/commander/<id> came or went."""
+        if present:
+            self.commanders.add(commander_id)
+            return []
+        if commander_id not in self.commanders:
+            return []
+        self.commanders.discard(commander_id)
+        return self._holder_lost(commander_id, seen_at)
+
+    def allows(self, src: str | None) -> bool:
+        return self.authority.allows(src)
+
+    def authority_request(self, obj: dict) -> tuple[bool, str, list[Notice]]:
+        """P/ctl/authority: (granted, message, notices); AuthorityError (-> ValueError) if malformed."""
+        action, src, role = parse_authority_request(obj)
+        a, previous = self.authority, self.authority.holder
+        if action == "take":
+            present = src in self.commanders or src in self.pilots
+            ok, message = a.take(src, role, self.sim.t, present)
+        elif action == "release":
+            ok, message = a.release(src)
+        else:
+            ok, message = True, ("nobody holds authority" if previous is None
+                                 else f"{previous.role} {previous.src} holds authority")
+        return ok, message, (self._authority_changed(message, previous) if a.holder != previous else [])
+
+    def _authority_changed(self, message: str, previous: Holder | None) -> list[Notice]:
+        prev = None if previous is None else {"src": previous.src, "role": previous.role}
+        return [Notice(P.EVENT_AUTHORITY, message, extra={"holder": self.authority.to_state(), "previous": prev})]
+
+    def _holder_lost(self, src: str, seen_at: float) -> list[Notice]:
+        """src's token went: if it held authority, authority lapses and the fallback holds trim."""
+        lost = self.authority.lost(src)
+        if lost is None:
+            return []
+        notices = self._authority_changed(f"authority holder {lost.role} {src} lost (its liveliness token went): "
+                                          "nobody holds authority; trim hold until the next claimant", lost)
+        self.fallback_reason = None  # the holder's loss is the reason now, whatever held trim before
+        return notices + self._enter_fallback(f"authority holder {src} lost (its liveliness token went)",
+                                              detected_after_s=self.clock() - seen_at)
 
     # ------------------------------------------------------------ steps
     def stepped(self) -> list[Notice]:
