@@ -32,7 +32,6 @@ import collections
 import contextlib
 import gc
 import os
-import sys
 import threading
 import time
 import uuid

@@ -219,6 +219,24 @@ def test_authority_under_secure(tmp_path):
                                 "--prefix", handle.prefix, "--name", handle.name, "--timeout", "3", "--do", "take"],
                                cwd=REPO, capture_output=True, text=True, timeout=60, env=ENV)
             assert "access control refuses" in p.stdout + p.stderr, p.stdout + p.stderr
+            # an observer running a script: told that access control hides the controls, not "no server"
+            p = subprocess.run([*FF, "script", str(DOUBLET), "--zenoh-config", str(tmp_path / "cfg" / "observer.json5"),
+                                "--prefix", handle.prefix, "--name", handle.name, "--timeout", "3",
+                                "--out", str(tmp_path / "obs")], cwd=REPO, capture_output=True, text=True, timeout=60,
+                               env=ENV)
+            assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+            assert "access control refuses" in p.stderr and "cannot take command authority" in p.stderr, p.stderr
+            assert handle.endpoint in p.stderr  # the endpoint from the config file, named
+            # a wrong password: the endpoint listens, the session is refused
+            bad = tmp_path / "bad.json5"
+            bad.write_text((tmp_path / "cfg" / "pilot.json5").read_text().replace('"password": "', '"password": "x'))
+            assert bad.read_text() != (tmp_path / "cfg" / "pilot.json5").read_text()
+            p = subprocess.run([*FF, "record", "--zenoh-config", str(bad), "--prefix", handle.prefix, "--name",
+                                handle.name, "--timeout", "2", "--out", str(tmp_path / "r.rrd")], cwd=REPO,
+                               capture_output=True, text=True, timeout=60, env=ENV)
+            assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+            assert "refused the zenoh session" in p.stderr and "authentication refused" in p.stderr, p.stderr
+            assert handle.endpoint in p.stderr and str(bad) in p.stderr
             with handle.client(zenoh_config=str(tmp_path / "cfg" / "pilot.json5")) as pilot:
                 pilot.become_commander("teacher")
                 deadline = time.monotonic() + 5
