@@ -15,17 +15,41 @@ Stream callbacks run in zenoh's threads: keep them short.
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
 from typing import Any, Callable, Iterable
 
 import zenoh
 
+from flexflight.server import authority as A
 from flexflight.server import protocol as P
+from flexflight.clients.stream import DEFAULT_TIMEOUT_S, Stream
 from flexflight.server.zenoh_config import client_config
 
-DEFAULT_TIMEOUT_S = 5.0
+
+def configured_endpoints(config: zenoh.Config) -> list[str]:
+    """The endpoints a client configuration connects to (from flags or its --zenoh-config file)."""
+    value = json.loads(config.get_json("connect/endpoints"))
+    if isinstance(value, dict):  # per-mode form {"client": [...], ...}
+        value = value.get("client") or [e for v in value.values() for e in (v or [])]
+    return [str(e) for e in (value or [])]
+
+
+def endpoint_listens(endpoint: str, timeout_s: float = 0.5) -> bool:
+    """Whether a TCP connection to a tcp/ or tls/ endpoint's host:port succeeds (other transports: unknown, False)."""
+    import socket
+
+    proto, _, address = endpoint.partition("/")
+    address = address.split("#")[0].split("?")[0]
+    host, _, port = address.rpartition(":")
+    if proto not in ("tcp", "tls") or not port.isdigit():
+        return False
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            return True
+    except OSError:
+        return False
+
 CLIENT_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # same lane as the server's state: keeps cmd/step order
 
 
@@ -43,81 +67,6 @@ class ControlError(ClientError):
     def __init__(self, message: str, reply: dict[str, Any] | None = None):
         super().__init__(message)
         self.reply = reply
-
-
-class Stream:
-    """Messages of one key, decoded, queued in arrival order; also `latest`."""
-
-    def __init__(self, session: zenoh.Session, key: str, callback=None, maxsize: int = 0):
-        self.key = key
-        self.latest: dict[str, Any] | None = None
-        self.count = 0
-        self._queue: queue.Queue = queue.Queue(maxsize)
-        self._user_callback = callback
-        self._cond = threading.Condition()
-        self._sub = session.declare_subscriber(key, self._on_sample)
-
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        try:
-            msg = json.loads(sample.payload.to_bytes())
-        except ValueError:
-            return  # not ours to judge: the server only sends valid JSON
-        msg_arrival = time.perf_counter()
-        with self._cond:
-            self.latest = msg
-            self.count += 1
-            self._cond.notify_all()
-        if self._user_callback is not None:
-            self._user_callback(msg)
-        else:
-            try:
-                self._queue.put_nowait((msg_arrival, msg))
-            except queue.Full:
-                pass
-
-    def get(self, timeout_s: float | None = DEFAULT_TIMEOUT_S) -> dict[str, Any]:
-        """Next message in order; raises queue.Empty on timeout."""
-        return self._queue.get(timeout=timeout_s)[1]
-
-    def get_timed(self, timeout_s: float | None = DEFAULT_TIMEOUT_S) -> tuple[float, dict[str, Any]]:
-        """(perf_counter at arrival, message)."""
-        return self._queue.get(timeout=timeout_s)
-
-    def drain(self) -> list[dict[str, Any]]:
-        """Every queued message, oldest first, without waiting."""
-        out = []
-        while True:
-            try:
-                out.append(self._queue.get_nowait()[1])
-            except queue.Empty:
-                return out
-
-    def wait_for(self, predicate: Callable[[dict[str, Any]], bool], timeout_s: float = DEFAULT_TIMEOUT_S) -> dict[str, Any]:
-        """First queued message (consuming the queue) matching predicate."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise TimeoutError(f"no message on {self.key} matched within {timeout_s:g} s")
-            try:
-                msg = self.get(remaining)
-            except queue.Empty:
-                continue
-            if predicate(msg):
-                return msg
-
-    def wait_latest(self, timeout_s: float = DEFAULT_TIMEOUT_S) -> dict[str, Any]:
-        """The latest message, waiting for the first one if none came yet."""
-        with self._cond:
-            if not self._cond.wait_for(lambda: self.latest is not None, timeout_s):
-                raise TimeoutError(f"no message on {self.key} within {timeout_s:g} s")
-            return self.latest
-
-    def close(self) -> None:
-        try:
-            self._sub.undeclare()
-        except zenoh.ZError:
-            pass
 
 
 class Client:
@@ -140,12 +89,16 @@ class Client:
         self.connect = list(connect) if connect else None
         self.timeout_s = timeout_s
         self.prefix = P.check_key_chunks(prefix, "prefix")
-        self.session = self._open(client_config(connect=self.connect, config_file=zenoh_config, lease_ms=lease_ms),
-                                  timeout_s)
+        self.zenoh_config = zenoh_config
+        config = client_config(connect=self.connect, config_file=zenoh_config, lease_ms=lease_ms)
+        self.endpoints = configured_endpoints(config) or [P.DEFAULT_ENDPOINT]
+        self.session = self._open(config, timeout_s)
         self._streams: list[Stream] = []
         self._id_lock = threading.Lock()
         self._last_id = 0
         self.last_cmd_id: int | None = None
+        self.src: str | None = None  # commander id sent with commands and control requests (command authority)
+        self._token = None
         try:
             self.keys = P.Keys(prefix, name if name is not None else self._discover(timeout_s))
         except BaseException:
@@ -161,14 +114,24 @@ class Client:
                 return zenoh.open(config)
             except zenoh.ZError as e:
                 if time.monotonic() >= deadline:
-                    raise ServerNotFound(
-                        f"cannot connect to {self._where()} within {timeout_s:g} s ({str(e).split(' at ')[0]}): "
-                        "is `flexflight serve` running there? check --connect"
-                    ) from None
+                    raise ServerNotFound(self._open_failed_message(timeout_s, str(e).split(" at ")[0])) from None
             time.sleep(0.1)
 
+    def _open_failed_message(self, timeout_s: float, zenoh_error: str) -> str:
+        """Nothing listening and a refused session look alike to zenoh.open: a plain TCP probe tells them apart."""
+        listening = [e for e in self.endpoints if endpoint_listens(e)]
+        if listening:
+            return (f"{', '.join(listening)} accepts connections but refused the zenoh session within {timeout_s:g} s "
+                    f"({zenoh_error}): authentication refused? check the credentials/certificates in "
+                    f"{self._config_hint()}")
+        return (f"nothing listens at {self._where()} (tried {timeout_s:g} s): is `flexflight serve` running there? "
+                f"check {self._config_hint()}")
+
+    def _config_hint(self) -> str:
+        return f"--zenoh-config {self.zenoh_config}" if self.zenoh_config and not self.connect else "--connect"
+
     def _where(self) -> str:
-        return ", ".join(self.connect or [P.DEFAULT_ENDPOINT])
+        return ", ".join(self.endpoints)
 
     def alive_servers(self, timeout_s: float = 1.0) -> list[str]:
         """Names of the servers whose liveliness token is up under the prefix."""
@@ -192,8 +155,9 @@ class Client:
 
     def _not_found_message(self, what: str, timeout_s: float) -> str:
         return (
-            f"no flexflight server {what} answered via {self._where()} within {timeout_s:g} s: "
-            "is `flexflight serve` running there? check --connect, --prefix and --name"
+            f"connected to {self._where()}, but no flexflight server {what} is visible there within {timeout_s:g} s: "
+            f"none is running behind it, or access control or the key hides it (check --prefix, --name and "
+            f"{self._config_hint()})"
         )
 
     def wait_for_server(self, timeout_s: float | None = None) -> None:
@@ -262,7 +226,12 @@ class Client:
             cmd_id = self.next_command_id()
         elif cmd_id is False:
             cmd_id = None
-        self.send_raw(P.command_payload(values, cmd_id))
+        payload = P.command_payload(values, cmd_id)
+        if self.src is not None:  # who sends it: only the authority holder's commands are applied
+            msg = json.loads(payload)
+            msg[A.SRC] = self.src
+            payload = P.encode(msg)
+        self.send_raw(payload)
         self.last_cmd_id = cmd_id
         return cmd_id
 
@@ -293,10 +262,71 @@ class Client:
             if not body.get("ok", False):
                 raise ControlError(f"{key}: {body.get('error', 'failed')}", body)
             return body
-        raise ControlError(f"no reply from {key} within {timeout_s:g} s: {self._not_found_message(self.keys.base, timeout_s)}")
+        raise ControlError(self._no_reply_message(key, timeout_s))
+
+    def _no_reply_message(self, key: str, timeout_s: float) -> str:
+        """Why a query got no reply: the server gone, or alive but access control dropped this query."""
+        if key != self.keys.info and self.is_alive(min(1.0, timeout_s)):
+            try:
+                self.query(self.keys.info, None, min(2.0, timeout_s))
+            except ControlError:
+                pass
+            else:
+                return (f"{key}: no reply within {timeout_s:g} s although server {self.keys.base} is up and answers "
+                        f"{self.keys.info} via {self._where()}: access control refuses this client's {key} "
+                        f"(an observer may only watch; use a pilot's configuration), or the server is stuck")
+        return f"no reply from {key} within {timeout_s:g} s: {self._not_found_message(self.keys.base, timeout_s)}"
+
 
     def control(self, control: str, payload: dict[str, Any] | None = None, timeout_s: float | None = None) -> dict[str, Any]:
+        if self.src is not None:
+            payload = {**(payload or {}), A.SRC: self.src}
         return self.query(self.keys.ctl(control), payload, timeout_s)
+
+    # ------------------------------------------------------------ command authority
+    def commander_key(self, commander_id: str) -> str:
+        return f"{self.keys.base}/{A.COMMANDER_SEGMENT}/{P.check_key_chunks(commander_id, 'commander id')}"
+
+    def become_commander(self, commander_id: str, token_key: str | None = None) -> None:
+        """Send commands and control requests as `commander_id`, holding its liveliness token
+        (P/commander/<id> unless token_key is given, e.g. a pilot station's P/pilot/<id>)."""
+        if self._token is not None:
+            self._token.undeclare()
+        self._token = self.session.liveliness().declare_token(token_key or self.commander_key(commander_id))
+        self.src = commander_id
+
+    def drop_commander(self) -> None:
+        """Undeclare the commander token (the server then sees this commander gone)."""
+        if self._token is not None:
+            try:
+                self._token.undeclare()
+            except zenoh.ZError:
+                pass
+            self._token = None
+        self.src = None
+
+    def authority(self, action: str = "query", role: str | None = None, timeout_s: float | None = None) -> dict[str, Any]:
+        """P/ctl/authority: action 'take' (with role), 'release' or 'query'; the reply has `holder`.
+
+        A refused take raises ControlError (its `.reply` says who holds authority).
+        """
+        payload: dict[str, Any] = {"action": action}
+        if action != "query":
+            if self.src is None:
+                raise ClientError("call become_commander(id) before taking or releasing authority")
+            payload[A.SRC] = self.src
+        if role is not None:
+            payload["role"] = role
+        key = f"{self.keys.base}/ctl/{A.CONTROL_AUTHORITY}"
+        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
+        while True:
+            try:
+                return self.query(key, payload, timeout_s)
+            except ControlError as e:
+                # Our token was declared a moment ago: the server may not have seen it yet.
+                if action != "take" or "liveliness token" not in str(e) or time.monotonic() >= deadline:
+                    raise
+            time.sleep(0.05)
 
     def info(self, timeout_s: float | None = None) -> dict[str, Any]:
         return self.query(self.keys.info, None, timeout_s)
@@ -308,7 +338,7 @@ class Client:
         return self.control(P.CONTROL_RESUME)
 
     def reset(self) -> dict[str, Any]:
-        """Back to the initial trim; returns the reply (with `state`)."""
+        """Back to the current trim (start-up, or the latest trim()); returns the reply (with `state`)."""
         return self.control(P.CONTROL_RESET)
 
     def trim(self, altitude_m: float | None = None, mach: float | None = None, timeout_s: float | None = None) -> dict[str, Any]:
@@ -320,8 +350,21 @@ class Client:
         """Lockstep (server paused): advance n steps; returns the resulting state."""
         return self.control(P.CONTROL_STEP, {"n": int(n)}, timeout_s)["state"]
 
+    def step_with(self, n: int, controls: dict[str, float], timeout_s: float | None = None) -> tuple[dict[str, Any], int]:
+        """Lockstep: apply this command, then advance n steps, in one request (nothing can come between).
+
+        Returns (resulting state, the command's id).  Needs a server whose
+        info `features` list "step_cmd".
+        """
+        cmd_id = self.next_command_id()
+        cmd = {P.CMD_ID: cmd_id, **{k: float(v) for k, v in controls.items()}}
+        reply = self.control(P.CONTROL_STEP, {"n": int(n), P.STEP_CMD: cmd}, timeout_s)
+        self.last_cmd_id = cmd_id
+        return reply["state"], cmd_id
+
     # ------------------------------------------------------------ lifetime
     def close(self) -> None:
+        self.drop_commander()
         for stream in self._streams:
             stream.close()
         self._streams.clear()

@@ -22,9 +22,8 @@ import collections
 import math
 import os
 import re
-import signal
 import socket
-import sys
+import threading
 import time
 
 from flexflight.clients import pilot_mapping as PM
@@ -32,6 +31,7 @@ from flexflight.clients.connection import add_connection_arguments
 from flexflight.server.cliopts import quantity
 
 DEG = 180.0 / math.pi
+TAKE_FRACTION = 0.15  # stick travel (of the mapping's full authority) that takes command authority
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -94,27 +94,33 @@ class LinkHealth:
     def __init__(self):
         self.arrivals: collections.deque = collections.deque(maxlen=2000)
         self.sent: dict[int, float] = {}
+        self._lock = threading.Lock()  # `sent` is touched by zenoh's thread and the station's
         self.echo_ms: float | None = None
         self.last_state_wall: float | None = None
 
-    def on_state(self, state: dict) -> None:
+    def on_state(self, state: dict) -> None:  # zenoh's thread
         now = time.monotonic()
         self.arrivals.append(now)
         self.last_state_wall = now
-        sent = self.sent.pop(state.get("cmd_id"), None) if state.get("cmd_id") is not None else None
-        if sent is not None:
-            self.echo_ms = 1e3 * (now - sent)
-            for k in [k for k in self.sent if k < state["cmd_id"]]:
-                del self.sent[k]
+        if state.get("cmd_id") is None:
+            return
+        with self._lock:
+            sent = self.sent.pop(state["cmd_id"], None)
+            if sent is not None:
+                self.echo_ms = 1e3 * (now - sent)
+                for k in [k for k in self.sent if k < state["cmd_id"]]:
+                    del self.sent[k]
 
-    def on_sent(self, cmd_id: int) -> None:
-        self.sent[cmd_id] = time.monotonic()
-        if len(self.sent) > 500:
-            self.sent.pop(next(iter(self.sent)))
+    def on_sent(self, cmd_id: int) -> None:  # the station's thread
+        with self._lock:
+            self.sent[cmd_id] = time.monotonic()
+            if len(self.sent) > 500:
+                self.sent.pop(next(iter(self.sent)))
 
     def state_rate_hz(self) -> float:
         now = time.monotonic()
-        return float(sum(1 for t in self.arrivals if now - t <= 1.0))
+        arrivals = tuple(self.arrivals)  # one atomic copy: zenoh's thread appends meanwhile
+        return float(sum(1 for t in arrivals if now - t <= 1.0))
 
     def age_ms(self) -> float | None:
         return None if self.last_state_wall is None else 1e3 * (time.monotonic() - self.last_state_wall)
@@ -142,7 +148,7 @@ class PilotStation:
         pygame.display.init()
         pygame.font.init()
         pygame.joystick.init()
-        self.screen = pygame.display.set_mode((520, 330))
+        self.screen = pygame.display.set_mode((560, 360))
         pygame.display.set_caption(f"flexflight pilot - {client.keys.base}")
         self.font = pygame.font.Font(None, 24)
         self.joystick = None
@@ -159,8 +165,18 @@ class PilotStation:
         self.latest = first
         self.trim_elevator = float(first["controls"]["elevator_rad"])  # hands-off = the trim we found
         self.throttle = float(first["controls"]["throttle"])
-        self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
         self.pilot_id = pilot_id
+        # Command authority (servers that have it): commands carry our id; the stick past TAKE_FRACTION of its
+        # travel takes authority when nobody above a pilot station holds it.
+        self.authority_supported = "authority" in info
+        self.token = None
+        if self.authority_supported:
+            client.become_commander(pilot_id, token_key=client.keys.pilot(pilot_id))  # holds P/pilot/<id>
+        else:
+            self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
+        self._last_take = -math.inf
+        self._shown_holder: dict | None = None
+        self.authority_note = ""
 
     def _on_state(self, state: dict) -> None:  # zenoh thread: keep it short
         self.latest = state
@@ -214,8 +230,43 @@ class PilotStation:
                 "throttle": self.throttle}
 
     # -------------------------------------------------------- loop
+    def holder(self) -> dict | None:
+        return (self.latest or {}).get("authority")
+
+    def _maybe_take(self, cmd: dict[str, float]) -> None:
+        """Stick moved past the threshold and nobody holds authority: take it (at most once a second)."""
+        if not self.authority_supported:
+            return
+        moved = abs(cmd.get("elevator_rad", self.trim_elevator) - self.trim_elevator)
+        holder = self.holder()
+        if moved < TAKE_FRACTION * self.mapping.authority_rad or (holder and holder.get("src") == self.pilot_id):
+            return
+        now = time.monotonic()
+        if now - self._last_take < 1.0:
+            return
+        self._last_take = now
+        try:
+            self.authority_note = self.client.authority("take", role="pilot", timeout_s=0.5).get("message", "")
+        except Exception as e:  # noqa: BLE001 - refused (someone above holds it) or no reply: shown, not fatal
+            self.authority_note = str(e)[:90]
+
+    def authority_line(self) -> tuple[str, tuple[int, int, int]]:
+        if not self.authority_supported:
+            return "authority: not supported by this server", (230, 230, 230)
+        h = self.holder()
+        if h is None:
+            return "authority: nobody holds it (commands applied; move the stick to take it)", (230, 230, 230)
+        if h.get("src") == self.pilot_id:
+            return "authority: YOU fly the airplane", (120, 220, 120)
+        return (f"authority: {h.get('role')} {h.get('src')} flies - your commands are NOT applied", (255, 80, 80))
+
     def tick(self, dt: float) -> None:
         cmd = self.command(dt)
+        self._maybe_take(cmd)
+        holder = self.holder()
+        if self.authority_supported and holder != self._shown_holder:  # the console says it too
+            self._shown_holder = holder
+            print(f"flexflight pilot: {self.authority_line()[0]}", flush=True)
         cmd_id = self.client.send_command(**cmd)
         self.health.on_sent(cmd_id)
         self.commands_sent += 1
@@ -260,7 +311,8 @@ class PilotStation:
              f"{self.health.state_rate_hz():5.0f} states/s, echo "
              f"{self.health.echo_ms if self.health.echo_ms is not None else float('nan'):5.1f} ms", green if link_ok else red),
             (f"commands sent {self.commands_sent} (last id {self.client.last_cmd_id})   pilot {self.pilot_id}", white),
-            (self.message, amber),
+            self.authority_line(),
+            (self.message or self.authority_note, amber),
         ]
         return out
 
@@ -276,7 +328,10 @@ class PilotStation:
 
     def close(self) -> None:
         try:
-            self.token.undeclare()
+            if self.token is not None:
+                self.token.undeclare()
+            if self.authority_supported:
+                self.client.drop_commander()  # our P/pilot/<id> token: the station is gone
         except Exception:  # noqa: BLE001 - session may already be closing
             pass
         self.states.close()
@@ -287,45 +342,32 @@ def run(args) -> int:
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    from flexflight.clients.client import ClientError
-    from flexflight.clients.connection import client_from_args
+    from flexflight.clients.runner import UsageError, output_path, run_client
 
-    try:
-        mapping = mapping_from_args(args)
-        inject = parse_inject(args.inject)
-    except PM.MappingError as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 2
-    try:
-        client = client_from_args(args)
-    except ClientError as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 1
-    stop = {"sig": None}
+    plan = {}
 
-    def on_signal(signum, frame):
-        stop["sig"] = signal.Signals(signum).name
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    station = None
-    try:
-        station = PilotStation(client, mapping, pilot_id=args.pilot_id or default_pilot_id(), rate_hz=args.rate,
-                               joystick_index=args.joystick, keyboard_only=args.keyboard, inject=inject)
-        print(f"flexflight pilot: flying {client.keys.base} with {station.source}, {args.rate:g} Hz commands, "
-              f"token {client.keys.pilot(station.pilot_id)}", flush=True)
-        station.run(args.duration, stop=lambda: stop["sig"] is not None)
+    def before() -> None:
+        try:
+            plan["mapping"], plan["inject"] = mapping_from_args(args), parse_inject(args.inject)
+        except PM.MappingError as e:
+            raise UsageError(e) from None
         if args.screenshot:
-            station.screenshot(args.screenshot)
-        print(f"flexflight pilot: stopped ({stop['sig'] or 'quit' if station.quit else stop['sig'] or 'duration'}), "
-              f"{station.commands_sent} commands sent, last echo "
-              f"{station.health.echo_ms if station.health.echo_ms is not None else float('nan'):.1f} ms", flush=True)
-        return 0
-    except (ClientError, TimeoutError) as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 1
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        if station is not None:
+            output_path(args.screenshot, "screenshot")
+
+    def body(client, stop) -> int:
+        station = PilotStation(client, plan["mapping"], pilot_id=args.pilot_id or default_pilot_id(), rate_hz=args.rate,
+                               joystick_index=args.joystick, keyboard_only=args.keyboard, inject=plan["inject"])
+        try:
+            print(f"flexflight pilot: flying {client.keys.base} with {station.source}, {args.rate:g} Hz commands, "
+                  f"token {client.keys.pilot(station.pilot_id)}", flush=True)
+            station.run(args.duration, stop=lambda: bool(stop))
+            if args.screenshot:
+                station.screenshot(args.screenshot)
+            why = stop.reason or ("quit" if station.quit else "duration")
+            print(f"flexflight pilot: stopped ({why}), {station.commands_sent} commands sent, last echo "
+                  f"{station.health.echo_ms if station.health.echo_ms is not None else float('nan'):.1f} ms", flush=True)
+            return 0
+        finally:
             station.close()
-        client.close()
+
+    return run_client("pilot", args, body, before=before)
