@@ -17,7 +17,7 @@ import pytest
 
 from flexflight.clients.client import ControlError
 from flexflight.server import protocol as P
-from tests.conftest import REPO, kill_group
+from tests.helpers import REPO, kill_group
 
 pytestmark = pytest.mark.timeout(300)
 FF = [sys.executable, "-m", "flexflight.server.cli"]

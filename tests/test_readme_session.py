@@ -23,7 +23,7 @@ import uuid
 import numpy as np
 import pytest
 
-from tests.conftest import REPO, kill_group, start_server
+from tests.helpers import REPO, kill_group, start_server
 from tests.test_authority_sessions import PHYSICS, read_until
 
 pytestmark = pytest.mark.timeout(300)

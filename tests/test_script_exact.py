@@ -19,7 +19,7 @@ import threading
 import numpy as np
 import pytest
 
-from tests.conftest import kill_group
+from tests.helpers import kill_group
 from tests.test_authority_sessions import DOUBLET, PHYSICS, ff
 
 pytestmark = pytest.mark.timeout(300)
