@@ -83,6 +83,17 @@ def test_rigid_model_and_altitude_state():
         ff.linearize(v, model="quasi-static")
 
 
+@pytest.mark.parametrize("model", ["residualized", "truncated"])
+def test_reduction_of_the_whole_state_vector_keeps_the_longitudinal_answer(model):
+    """12 + 2N states (repeated zero poles of position and heading): the same q_cockpit/elevator as the 4 + 2N form."""
+    v = ff.load_vehicle("waszak_schmidt_b1", variant="C3")
+    every = ff.linearize(v, model=model, states="all")["q_cockpit_radps", "elevator_rad"]
+    lon = ff.linearize(v, model=model)["q_cockpit_radps", "elevator_rad"]
+    assert every.nstates == 11
+    w = np.logspace(-2, 2, 40)
+    np.testing.assert_allclose(every(1j * w).ravel(), lon(1j * w).ravel(), rtol=1e-6)
+
+
 def _fit_phugoid(t, y):
     """(omega, zeta) of a damped sinusoid about a drifting mean, least squares."""
     def f(t, a, sigma, omega, phase, c0, c1):

@@ -10,9 +10,9 @@ G = K prod(s - z) / prod(s - p).
 
 Zeros, damping and frequency responses come from python-control; the
 partial-fraction reduction (Eqs. 55-57) is here.  `reduced_statespace` is
-the same reduction for a MIMO state-space model: in modal coordinates
-python-control's `modred` with 'truncate' is Eq. (56) and with 'matchdc'
-Eq. (57).
+the same reduction for a MIMO state-space model: with the kept and the
+deleted modes decoupled, python-control's `modred` with 'truncate' is
+Eq. (56) and with 'matchdc' Eq. (57).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg
 
 from flexflight.server.analysis.linear import LinearModel
 
@@ -141,46 +142,48 @@ def damping_frequency(root: complex) -> tuple[float, float]:
     return (-root.real / omega if omega > 0 else 1.0), omega
 
 
-def real_modal_form(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[list[int]]]:
-    """T with T^-1 A T block diagonal (1x1 real poles, 2x2 [[sigma, omega], [-omega, sigma]] pairs).
+def block_modal_form(A: np.ndarray, keep: int) -> tuple[np.ndarray, int]:
+    """T with T^-1 A T = diag(A_kept, A_deleted): the `keep` poles of lowest natural frequency first.
 
-    Built from the eigenvectors (distinct poles, as Eq. 55 assumes); returns
-    T, the eigenvalues in block order and each block's state indices.
+    An ordered real Schur form, then a Sylvester solve that removes the
+    coupling block: the two groups of modes are decoupled exactly, as Eq. (55)
+    needs, while repeated poles inside a group (the position and heading
+    integrators of the full state vector) need no eigenvectors.
     """
-    lam, V = np.linalg.eig(A)
-    columns, poles, blocks = [], [], []
-    for i in np.argsort(np.abs(lam), kind="stable"):
-        if lam[i].imag < 0:
-            continue  # its conjugate builds the block
-        start = len(columns)
-        if lam[i].imag == 0:
-            columns.append(V[:, i].real)
-            poles.append(lam[i])
-            blocks.append([start])
-        else:
-            columns += [V[:, i].real, V[:, i].imag]
-            poles += [lam[i], lam[i].conjugate()]
-            blocks.append([start, start + 1])
-    return np.array(columns).T, np.array(poles), blocks
+    magnitudes = np.sort(np.abs(np.linalg.eigvals(A)))
+    if keep >= len(magnitudes):
+        return np.eye(len(magnitudes)), len(magnitudes)
+    threshold = 0.5 * (magnitudes[keep - 1] + magnitudes[keep])
+    if not magnitudes[keep - 1] < threshold < magnitudes[keep]:
+        raise ValueError(f"keeping {keep} poles would split a complex pair or equal-frequency poles")
+    T, Z, sdim = _ordered_schur(A, threshold)
+    if sdim != keep:
+        raise ValueError(f"ordering the Schur form kept {sdim} poles, expected {keep}")
+    X = scipy.linalg.solve_sylvester(T[:keep, :keep], -T[keep:, keep:], -T[:keep, keep:])
+    V = np.eye(len(A))
+    V[:keep, keep:] = X
+    return Z @ V, keep
+
+
+def _ordered_schur(A, threshold):
+    return scipy.linalg.schur(A, output="real", sort=lambda re, im: np.hypot(re, im) < threshold)
 
 
 def reduced_statespace(sys: control.StateSpace, keep: int, method: str) -> control.StateSpace:
     """Keep the `keep` poles of lowest natural frequency; 'truncated' (Eq. 56) or 'residualized' (Eq. 57).
 
-    In real modal coordinates the modes are decoupled, so python-control's
-    `modred` truncating a mode's states drops its terms of Eq. (55), and
-    matching the DC gain adds their static value R_i / (0 - lambda_i).
+    With the kept and deleted modes decoupled (`block_modal_form`),
+    python-control's `modred` truncating the deleted states drops their terms
+    of Eq. (55), and matching the DC gain adds their static value
+    R_i / (0 - lambda_i).
     """
     methods = {"truncated": "truncate", "residualized": "matchdc"}
     if method not in methods:
         raise ValueError(f"unknown reduction {method!r}; use one of {', '.join(methods)}")
-    T, poles, blocks = real_modal_form(sys.A)
+    T, kept = block_modal_form(np.asarray(sys.A), keep)
     Ti = np.linalg.inv(T)
     modal = control.ss(Ti @ sys.A @ T, Ti @ sys.B, sys.C @ T, sys.D)
-    kept = [i for block in blocks if block[0] < keep for i in block]
-    if len(kept) != keep:
-        raise ValueError(f"keeping {keep} poles would split a complex pair")
-    elim = [i for i in range(sys.nstates) if i not in kept]
+    elim = list(range(kept, sys.nstates))
     with warnings.catch_warnings():  # an unstable pole (C3's phugoid) is kept, not reduced: the split stays exact
         warnings.filterwarnings("ignore", "System is unstable", UserWarning)
         reduced = control.modred(modal, elim, method=methods[method]) if elim else modal
