@@ -32,6 +32,8 @@ _EXPORTS = {
     "MODELS": "flexflight.linear",
     "simulate": "flexflight.simulation", "Run": "flexflight.simulation",
     "connect": "flexflight.remote",
+    "ensemble": "flexflight.server.ensemble", "Member": "flexflight.server.ensemble",
+    "EnsembleResult": "flexflight.server.ensemble",
 }
 _SUBMODULES = ("maneuvers",)
 
