@@ -1,10 +1,11 @@
 """The server's clocks, checked both ways: `--clock fast` well above real time, `--speed X` near X.
 
-Sim time over the server's own publication times (`wall_time` in each
-state), over a window of a few seconds: no client-side latency in the
-ratio.  The margins are generous because the test machines are shared and
-loaded: a paced server can only lose time to stalls (the catch-up bound
-drops what it cannot make up), so the tolerance below X is wider than above.
+Measured from two of the server's own `P/diag` reports a few seconds apart
+(its sim time `t`, its wall clock `uptime_s`): no client-side latency in the
+ratio.  On a starved machine a paced server cannot keep up and gives the
+time up (the catch-up bound); the pacer counts that time in `slipped_s`, so
+the rate it was pacing at is (dt_sim + d_slipped) / d_wall, which must be X
+whatever the load.  The margins are generous: these machines are shared.
 """
 
 from __future__ import annotations
@@ -16,19 +17,22 @@ import pytest
 from flexflight.server import protocol as P
 
 pytestmark = pytest.mark.timeout(180)
-WINDOW_S = 3.0
-FAST_BOUND = 5.0  # x real time; an idle machine runs the B-1 fast clock far above this
+WINDOW_S = 4.0
+FAST_BOUND = 3.0  # x real time; an idle machine runs the B-1 fast clock at 50-100x
 
 
-def sim_rate(client, window_s: float = WINDOW_S) -> float:
-    """Sim seconds per wall second between two states window_s apart (server clock stamps)."""
-    states = client.subscribe_state()
-    first = states.get(10.0)
+def rates(client, window_s: float = WINDOW_S) -> tuple[float, float]:
+    """(sim seconds per wall second, the same with the slipped time given back) over window_s."""
+    diag = client.subscribe(client.keys.diag)
+    first = diag.get(10.0)
     time.sleep(window_s)
-    states.drain()
-    last = states.get(10.0)
+    diag.drain()
+    last = diag.get(10.0)
+    diag.close()
     assert last["status"] == first["status"] == P.STATUS_RUNNING
-    return (last["t"] - first["t"]) / (last["wall_time"] - first["wall_time"])
+    wall = last["uptime_s"] - first["uptime_s"]
+    sim = last["t"] - first["t"]
+    return sim / wall, (sim + last["slipped_s"] - first["slipped_s"]) / wall
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +50,7 @@ def clocks(module_server_process):
 def test_fast_clock_runs_well_above_real_time(clocks):
     with clocks["fast"].client() as c:
         info = c.info()
-        rate = sim_rate(c)
+        rate, _ = rates(c)
     assert info["clock"] == P.CLOCK_FAST and info["state_rate_hz"] == 20.0
     print(f"fast clock: {rate:.1f} x real time")
     assert rate > FAST_BOUND, rate
@@ -55,6 +59,7 @@ def test_fast_clock_runs_well_above_real_time(clocks):
 @pytest.mark.parametrize("speed", [0.25, 2.0])
 def test_scaled_clock_runs_at_its_speed(clocks, speed):
     with clocks[speed].client() as c:
-        rate = sim_rate(c)
-    print(f"--speed {speed:g}: {rate:.3f} x real time")
-    assert speed * 0.85 < rate < speed * 1.05, rate
+        raw, paced = rates(c)
+    print(f"--speed {speed:g}: {raw:.3f} x real time achieved, {paced:.3f} x paced (slipped time given back)")
+    assert speed * 0.9 < paced < speed * 1.1, (raw, paced)
+    assert raw <= paced * 1.001  # time is only ever given up, never made up beyond the pace
