@@ -1,0 +1,84 @@
+"""The batch kernel: many independent members in one compiled loop, one member per prange task.
+
+Each member is advanced by the core's own `flat.steps_checked` (actuators,
+RK4, envelope check) and sampled by the core's own `eom.outputs`, so a
+member's trajectory is the single-vehicle `Simulation` run of that member,
+bit for bit, and the batch follows every change to the core.
+
+Layout: one row per member (structure of arrays over members): x[m],
+u_applied[m], u_command[m], flat params[m], workspace[m], limits[m],
+envelope[m].  Inputs are piecewise constant: member m uses command table
+`schedules[schedule_index[m]]`, row j applied from step j * steps_per_update.
+
+The kernel runs a window of steps [step0, step1) so the caller can report
+progress and keep memory bounded; it records every `record_every` steps into
+records[m, r, :] = [x, u_applied, outputs] for the record points inside the
+window.  A member that leaves the envelope stops: status[m] is its violation
+code and steps_done[m] its last good step; the others go on.
+"""
+
+import numba
+import numpy as np
+
+from flexflight.server.core import eom, flat
+from flexflight.server.core import state as S
+from flexflight.server.core.jit import kernel
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def run_window(x, u_applied, u_command, flat_params, flat_ws, limits, env, schedules, schedule_index,
+               steps_per_update, record_every, dt, step0, step1, records, xdot, outputs, status, steps_done):
+    n_members = x.shape[0]
+    nx = x.shape[1]
+    nc = u_applied.shape[1]
+    n_updates = schedules.shape[1]
+    for m in numba.prange(n_members):
+        if status[m] != 0:
+            continue
+        xm, ua, uc = x[m], u_applied[m], u_command[m]
+        fp, ws, lim, bounds = flat_params[m], flat_ws[m], limits[m], env[m]
+        table = schedules[schedule_index[m]]
+        step = step0
+        while step < step1:
+            if step % steps_per_update == 0:
+                j = min(step // steps_per_update, n_updates - 1)
+                for c in range(nc):
+                    uc[c] = table[j, c]
+            next_update = (step // steps_per_update + 1) * steps_per_update
+            next_record = (step // record_every + 1) * record_every
+            stop = min(next_update, next_record, step1)
+            done, code = flat.steps_checked(xm, ua, uc, lim, dt, stop - step, fp, ws, bounds)
+            step += done
+            if code != 0:
+                status[m] = code
+                break
+            if step % record_every == 0:
+                r = step // record_every - step0 // record_every - 1
+                _record(xm, ua, fp, ws, xdot[m], outputs[m], records[m, r], nx, nc)
+        steps_done[m] = step
+
+
+@kernel  # no NRT, like the core: the parameter and workspace views made here must not be reference-counted
+def _record(x, u, fp, ws, xdot, y, row, nx, nc):
+    p = flat.params_view(fp)
+    work = flat.workspace_view(ws, nx).force_work
+    eom.outputs(x, u, p, y, xdot, work)
+    for i in range(nx):
+        row[i] = x[i]
+    for c in range(nc):
+        row[nx + c] = u[c]
+    for k in range(S.N_OUTPUTS):
+        row[nx + nc + k] = y[k]
+
+
+@kernel
+def record_initial(x, u_applied, flat_params, flat_ws, xdot, outputs, rows):
+    """rows[m] = the record at step 0 (before any step)."""
+    for m in range(x.shape[0]):
+        _record(x[m], u_applied[m], flat_params[m], flat_ws[m], xdot[m], outputs[m], rows[m], x.shape[1],
+                u_applied.shape[1])
+
+
+def n_records_in(step0: int, step1: int, record_every: int) -> int:
+    """Record points r * record_every with step0 < r * record_every <= step1."""
+    return step1 // record_every - step0 // record_every

@@ -1,0 +1,183 @@
+"""Ensemble members and their packing into the batch kernel's arrays.
+
+A `Member` says how one run differs from the base vehicle file: variant,
+stiffness (in vacuo frequencies scaled by k), structural damping, mass,
+flight condition (trim point), initial-state offsets from trim, the input
+(a maneuver, scaled by an amplitude factor) and a turbulence seed.
+
+`pack` turns members into a `Batch`: plain arrays only (picklable, so a
+chunk of members can be shipped to a Dask worker and run there unchanged).
+`member_vehicle` and `member_simulation` give the single-vehicle equivalent
+of a member, which the batch must reproduce.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexflight.clients.maneuvers import CHANNELS, Maneuver
+from flexflight.server.analysis.trim import TrimResult, trim
+from flexflight.server.core import flat
+from flexflight.server.core import state as S
+from flexflight.server.sim import Simulation
+from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds, load_vehicle
+from flexflight.server.vehicle.model import frozen_array
+
+
+@dataclass(frozen=True)
+class Member:
+    name: str = ""
+    variant: str | None = None  # a variant of the vehicle file (None: its default)
+    stiffness: float = 1.0  # k: every in vacuo modal frequency times k
+    damping: float = 1.0  # every structural damping ratio times this
+    mass: float = 1.0  # airplane mass and rigid inertia times this (modal masses unchanged)
+    altitude_m: float | None = None  # trim point (None: the vehicle's default condition)
+    mach: float | None = None
+    initial: dict[str, float] = field(default_factory=dict)  # offsets from trim by flat state name, SI
+    maneuver: Maneuver | None = None  # None: hold the trim controls
+    amplitude: float = 1.0  # the maneuver's offsets times this
+    seed: int | None = None  # turbulence seed: see `check_turbulence`
+
+    def __post_init__(self):
+        for key in ("stiffness", "damping", "mass", "amplitude"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and (value > 0 or key == "amplitude")):
+                raise ValueError(f"member {self.name or '?'}: {key} must be a positive finite number, got {value}")
+
+
+def check_turbulence(members) -> None:
+    """Hook for turbulence: the core has no wind input yet, so a seed cannot be honoured."""
+    seeded = [m.name or str(i) for i, m in enumerate(members) if m.seed is not None]
+    if seeded:
+        raise ValueError(f"members {', '.join(seeded[:3])}: turbulence seeds need the core's wind input, "
+                         "which this version does not have")
+
+
+@functools.lru_cache(maxsize=64)
+def _loaded(path: str, variant: str | None, stiffness: float) -> Vehicle:
+    return load_vehicle(path, variant=variant, frequency_scale=None if stiffness == 1.0 else stiffness)
+
+
+def member_vehicle(base: Vehicle | Path | str, member: Member) -> Vehicle:
+    """The vehicle of one member (the base file with the member's parameters)."""
+    path = base.source_path if isinstance(base, Vehicle) else Path(base)
+    variant = member.variant if member.variant is not None else (base.variant if isinstance(base, Vehicle) else None)
+    v = _loaded(str(path), variant, float(member.stiffness))
+    if member.damping != 1.0:
+        v = dataclasses.replace(v, mode_zeta=frozen_array(np.asarray(v.mode_zeta) * member.damping))
+    if member.mass != 1.0:
+        v = dataclasses.replace(v, mass_kg=v.mass_kg * member.mass,
+                                inertia_kgm2=frozen_array(np.asarray(v.inertia_kgm2) * member.mass))
+    return v
+
+
+_TRIMS: dict[tuple, TrimResult] = {}
+
+
+def member_trim(vehicle: Vehicle, member: Member) -> TrimResult:
+    """Trim at the member's condition (members sharing vehicle and condition share one trim)."""
+    key = (str(vehicle.source_path), vehicle.variant, member.variant, member.stiffness, member.damping,
+           member.mass, member.altitude_m, member.mach)
+    if key not in _TRIMS:
+        if len(_TRIMS) > 4096:
+            _TRIMS.clear()
+        _TRIMS[key] = trim(vehicle, member.altitude_m, member.mach)
+    return _TRIMS[key]
+
+
+def initial_state(vehicle: Vehicle, member: Member, trim_result: TrimResult) -> np.ndarray:
+    x = np.array(trim_result.x0, dtype=float)
+    for name, offset in member.initial.items():
+        x[S.state_index(name, vehicle.n_modes)] += float(offset)
+    return x
+
+
+def command_table(vehicle: Vehicle, member: Member, trim_result: TrimResult, n_updates: int,
+                  update_period_s: float) -> np.ndarray:
+    """Commands (n_updates, n_controls): trim plus the maneuver's offsets sampled at each update."""
+    table = np.tile(np.asarray(trim_result.u0, dtype=float), (n_updates, 1))
+    if member.maneuver is None:
+        return table
+    wire = [c.wire_name for c in vehicle.controls]
+    t = np.arange(n_updates) * update_period_s
+    for channel, offset in member.maneuver.offsets(t).items():
+        if CHANNELS[channel] in wire and np.any(offset != 0.0):
+            table[:, wire.index(CHANNELS[channel])] += member.amplitude * offset
+    return table
+
+
+@dataclass
+class Batch:
+    """Everything the kernel needs, one row per member; plain arrays (picklable)."""
+
+    x: np.ndarray  # (M, nx) initial states
+    u_applied: np.ndarray  # (M, nc)
+    u_command: np.ndarray  # (M, nc)
+    flat_params: np.ndarray  # (M, P)
+    limits: np.ndarray  # (M, 3 nc)
+    env: np.ndarray  # (M, N_ENV)
+    schedules: np.ndarray  # (M, n_updates, nc)
+    steps_per_update: int
+    dt: float
+    n_modes: int
+    control_names: tuple[str, ...]  # wire names
+
+    @property
+    def size(self) -> int:
+        return self.x.shape[0]
+
+    def take(self, index) -> Batch:
+        """The members `index` (a slice or index array), as a new batch."""
+        sub = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key in ("x", "u_applied", "u_command", "flat_params", "limits", "env", "schedules"):
+            sub[key] = np.ascontiguousarray(sub[key][index])
+        return Batch(**sub)
+
+    def field_names(self) -> list[str]:
+        return (S.state_names(self.n_modes) + [f"controls.{c}" for c in self.control_names]
+                + [name for name, _ in S.OUTPUTS])
+
+
+def pack(base: Vehicle | Path | str, members, n_steps: int, rate_hz: float, command_rate_hz: float) -> Batch:
+    """The batch for `members` (which must share one state and control layout)."""
+    check_turbulence(members)
+    if not members:
+        raise ValueError("an ensemble needs at least one member")
+    spu = int(round(rate_hz / command_rate_hz))
+    if spu < 1 or abs(spu * command_rate_hz - rate_hz) > 1e-9 * rate_hz:
+        raise ValueError(f"the command rate {command_rate_hz:g} Hz must divide the step rate {rate_hz:g} Hz")
+    n_updates = n_steps // spu + 1
+    rows = {k: [] for k in ("x", "u", "p", "lim", "env", "sched")}
+    layout = None
+    for member in members:
+        v = member_vehicle(base, member)
+        names = tuple(c.wire_name for c in v.controls)
+        if layout is None:
+            layout = (v.n_modes, names)
+        elif (v.n_modes, names) != layout:
+            raise ValueError(f"member {member.name!r}: {v.n_modes} modes and controls {names} differ from the "
+                             f"first member's {layout}; run different layouts as separate ensembles")
+        tr = member_trim(v, member)
+        rows["x"].append(initial_state(v, member, tr))
+        rows["u"].append(np.asarray(tr.u0, dtype=float))
+        rows["p"].append(flat.flatten_params(core_params(v), len(v.controls)))
+        rows["lim"].append(np.concatenate(control_limits(v)))
+        rows["env"].append(envelope_bounds(v))
+        rows["sched"].append(command_table(v, member, tr, n_updates, spu / rate_hz))
+    u = np.array(rows["u"])
+    return Batch(np.array(rows["x"]), u.copy(), u.copy(), np.array(rows["p"]), np.array(rows["lim"]),
+                 np.array(rows["env"]), np.array(rows["sched"]), spu, 1.0 / rate_hz, layout[0], layout[1])
+
+
+def member_simulation(base: Vehicle | Path | str, member: Member, rate_hz: float) -> Simulation:
+    """The single-vehicle run a member stands for, at its initial state."""
+    v = member_vehicle(base, member)
+    sim = Simulation(v, rate_hz=rate_hz, altitude_m=member.altitude_m, mach=member.mach)
+    sim.x[:] = initial_state(v, member, sim.trim_result)
+    return sim
