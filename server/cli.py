@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
+    "ensemble": ("flexflight.server.ensemble.ensemble_cmd", "run a study file's ensemble of members on all cores or Dask"),
+    "sweep": ("flexflight.server.ensemble.sweep_cmd", "flexibility sweep: poles, Bode family and doublet responses vs stiffness"),
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 
