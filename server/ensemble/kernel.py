@@ -8,11 +8,12 @@ bit for bit, and the batch follows every change to the core.
 Layout: one row per member (structure of arrays over members): x[m],
 u_applied[m], u_command[m], flat params[m], workspace[m], limits[m],
 envelope[m].  Inputs are piecewise constant: member m uses command table
-`schedules[schedule_index[m]]`, row j applied from step j * steps_per_update.
+`schedules[schedule_index[m]]` and wind/gust-rate table
+`disturbances[schedule_index[m]]`, row j applied from step j * steps_per_update.
 
 The kernel runs a window of steps [step0, step1) so the caller can report
 progress and keep memory bounded; it records every `record_every` steps into
-records[m, r, :] = [x, u_applied, outputs] for the record points inside the
+records[m, r, :] = [x, u_applied (controls, wind, gust rate), outputs] for the record points inside the
 window.  A member that leaves the envelope stops: status[m] is its violation
 code and steps_done[m] its last good step; the others go on.
 """
@@ -22,15 +23,17 @@ import numpy as np
 
 from flexflight.server.core import eom, flat
 from flexflight.server.core import state as S
-from flexflight.server.core.jit import kernel
+from flexflight.server.core.jit import _jit, kernel
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
-def run_window(x, u_applied, u_command, flat_params, flat_ws, limits, env, schedules, schedule_index,
+# The core's jit with prange: its disk cache is keyed on the core's sources too, since the core is compiled in.
+@_jit(parallel=True, nogil=True)
+def run_window(x, u_applied, u_command, flat_params, flat_ws, limits, env, schedules, disturbances, schedule_index,
                steps_per_update, record_every, dt, step0, step1, records, xdot, outputs, status, steps_done):
     n_members = x.shape[0]
     nx = x.shape[1]
-    nc = u_applied.shape[1]
+    nc = u_command.shape[1]
+    nu = u_applied.shape[1]
     n_updates = schedules.shape[1]
     for m in numba.prange(n_members):
         if status[m] != 0:
@@ -38,12 +41,15 @@ def run_window(x, u_applied, u_command, flat_params, flat_ws, limits, env, sched
         xm, ua, uc = x[m], u_applied[m], u_command[m]
         fp, ws, lim, bounds = flat_params[m], flat_ws[m], limits[m], env[m]
         table = schedules[schedule_index[m]]
+        wind = disturbances[schedule_index[m]]
         step = step0
         while step < step1:
             if step % steps_per_update == 0:
                 j = min(step // steps_per_update, n_updates - 1)
                 for c in range(nc):
                     uc[c] = table[j, c]
+                for c in range(nu - nc):  # wind and gust-rate channels: applied as they are
+                    ua[nc + c] = wind[j, c]
             next_update = (step // steps_per_update + 1) * steps_per_update
             next_record = (step // record_every + 1) * record_every
             stop = min(next_update, next_record, step1)
@@ -54,7 +60,7 @@ def run_window(x, u_applied, u_command, flat_params, flat_ws, limits, env, sched
                 break
             if step % record_every == 0:
                 r = step // record_every - step0 // record_every - 1
-                _record(xm, ua, fp, ws, xdot[m], outputs[m], records[m, r], nx, nc)
+                _record(xm, ua, fp, ws, xdot[m], outputs[m], records[m, r], nx, nu)
         steps_done[m] = step
 
 

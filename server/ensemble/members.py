@@ -24,6 +24,7 @@ import numpy as np
 from flexflight.clients.maneuvers import CHANNELS, Maneuver
 from flexflight.server.analysis.trim import TrimResult, trim
 from flexflight.server.core import flat
+from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds, load_vehicle
@@ -42,6 +43,7 @@ class Member:
     initial: dict[str, float] = field(default_factory=dict)  # offsets from trim by flat state name, SI
     maneuver: Maneuver | None = None  # None: hold the trim controls
     amplitude: float = 1.0  # the maneuver's offsets times this
+    wind_body_mps: tuple[float, float, float] | None = None  # steady air-mass velocity, body axes
     seed: int | None = None  # turbulence seed: see `check_turbulence`
 
     def __post_init__(self):
@@ -52,11 +54,29 @@ class Member:
 
 
 def check_turbulence(members) -> None:
-    """Hook for turbulence: the core has no wind input yet, so a seed cannot be honoured."""
+    """Turbulence hook: a seeded member needs a turbulence generator to fill its `disturbance_table`.
+
+    The kernel already applies any per-member wind and gust-rate time series
+    (sampled at the command rate); what is missing is the seeded generator
+    (server.core.wind, not in this version).  Until then a seed is refused
+    rather than silently ignored.
+    """
     seeded = [m.name or str(i) for i, m in enumerate(members) if m.seed is not None]
     if seeded:
-        raise ValueError(f"members {', '.join(seeded[:3])}: turbulence seeds need the core's wind input, "
-                         "which this version does not have")
+        raise ValueError(f"members {', '.join(seeded[:3])}: turbulence seeds need a turbulence generator, "
+                         "which this version does not have (steady wind_body_mps works)")
+
+
+def disturbance_table(member: Member, n_updates: int) -> np.ndarray:
+    """(n_updates, 6) wind_body_mps and gust_rate_radps per update (server.core.inputs order).
+
+    A seeded turbulence model fills this table from its time series; today:
+    the member's steady wind, or still air.
+    """
+    table = np.zeros((n_updates, I.N_UNACTUATED))
+    if member.wind_body_mps is not None:
+        table[:, :I.N_WIND] = np.asarray(member.wind_body_mps, dtype=float)
+    return table
 
 
 @functools.lru_cache(maxsize=64)
@@ -101,7 +121,7 @@ def initial_state(vehicle: Vehicle, member: Member, trim_result: TrimResult) -> 
 def command_table(vehicle: Vehicle, member: Member, trim_result: TrimResult, n_updates: int,
                   update_period_s: float) -> np.ndarray:
     """Commands (n_updates, n_controls): trim plus the maneuver's offsets sampled at each update."""
-    table = np.tile(np.asarray(trim_result.u0, dtype=float), (n_updates, 1))
+    table = np.tile(np.asarray(trim_result.u0, dtype=float)[:len(vehicle.controls)], (n_updates, 1))
     if member.maneuver is None:
         return table
     wire = [c.wire_name for c in vehicle.controls]
@@ -117,12 +137,13 @@ class Batch:
     """Everything the kernel needs, one row per member; plain arrays (picklable)."""
 
     x: np.ndarray  # (M, nx) initial states
-    u_applied: np.ndarray  # (M, nc)
-    u_command: np.ndarray  # (M, nc)
+    u_applied: np.ndarray  # (M, nc + 6) the whole input vector (server.core.inputs)
+    u_command: np.ndarray  # (M, nc) actuated channels
     flat_params: np.ndarray  # (M, P)
     limits: np.ndarray  # (M, 3 nc)
     env: np.ndarray  # (M, N_ENV)
-    schedules: np.ndarray  # (M, n_updates, nc)
+    schedules: np.ndarray  # (M, n_updates, nc) commands
+    disturbances: np.ndarray  # (M, n_updates, 6) wind and gust-rate channels
     steps_per_update: int
     dt: float
     n_modes: int
@@ -135,12 +156,13 @@ class Batch:
     def take(self, index) -> Batch:
         """The members `index` (a slice or index array), as a new batch."""
         sub = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        for key in ("x", "u_applied", "u_command", "flat_params", "limits", "env", "schedules"):
+        for key in ("x", "u_applied", "u_command", "flat_params", "limits", "env", "schedules", "disturbances"):
             sub[key] = np.ascontiguousarray(sub[key][index])
         return Batch(**sub)
 
     def field_names(self) -> list[str]:
-        return (S.state_names(self.n_modes) + [f"controls.{c}" for c in self.control_names]
+        unactuated = [f"{g}.{c}" for g, comps, _ in I.UNACTUATED_GROUPS for c in comps]
+        return (S.state_names(self.n_modes) + [f"controls.{c}" for c in self.control_names] + unactuated
                 + [name for name, _ in S.OUTPUTS])
 
 
@@ -153,7 +175,7 @@ def pack(base: Vehicle | Path | str, members, n_steps: int, rate_hz: float, comm
     if spu < 1 or abs(spu * command_rate_hz - rate_hz) > 1e-9 * rate_hz:
         raise ValueError(f"the command rate {command_rate_hz:g} Hz must divide the step rate {rate_hz:g} Hz")
     n_updates = n_steps // spu + 1
-    rows = {k: [] for k in ("x", "u", "p", "lim", "env", "sched")}
+    rows = {k: [] for k in ("x", "u", "p", "lim", "env", "sched", "dist")}
     layout = None
     for member in members:
         v = member_vehicle(base, member)
@@ -165,14 +187,20 @@ def pack(base: Vehicle | Path | str, members, n_steps: int, rate_hz: float, comm
                              f"first member's {layout}; run different layouts as separate ensembles")
         tr = member_trim(v, member)
         rows["x"].append(initial_state(v, member, tr))
-        rows["u"].append(np.asarray(tr.u0, dtype=float))
+        u = np.array(tr.u0, dtype=float)
+        dist = disturbance_table(member, n_updates)
+        u[len(v.controls):] = dist[0]
+        rows["u"].append(u)
+        rows["dist"].append(dist)
         rows["p"].append(flat.flatten_params(core_params(v), len(v.controls)))
         rows["lim"].append(np.concatenate(control_limits(v)))
         rows["env"].append(envelope_bounds(v))
         rows["sched"].append(command_table(v, member, tr, n_updates, spu / rate_hz))
     u = np.array(rows["u"])
-    return Batch(np.array(rows["x"]), u.copy(), u.copy(), np.array(rows["p"]), np.array(rows["lim"]),
-                 np.array(rows["env"]), np.array(rows["sched"]), spu, 1.0 / rate_hz, layout[0], layout[1])
+    nc = len(layout[1])
+    return Batch(np.array(rows["x"]), u, np.ascontiguousarray(u[:, :nc]), np.array(rows["p"]), np.array(rows["lim"]),
+                 np.array(rows["env"]), np.array(rows["sched"]), np.array(rows["dist"]), spu, 1.0 / rate_hz,
+                 layout[0], layout[1])
 
 
 def member_simulation(base: Vehicle | Path | str, member: Member, rate_hz: float) -> Simulation:
@@ -180,4 +208,6 @@ def member_simulation(base: Vehicle | Path | str, member: Member, rate_hz: float
     v = member_vehicle(base, member)
     sim = Simulation(v, rate_hz=rate_hz, altitude_m=member.altitude_m, mach=member.mach)
     sim.x[:] = initial_state(v, member, sim.trim_result)
+    if member.wind_body_mps is not None:
+        sim.set_disturbance(wind_body_mps=member.wind_body_mps)
     return sim

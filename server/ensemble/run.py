@@ -86,7 +86,7 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
     names = batch.field_names()
     cols = np.arange(len(names)) if fields is None else np.array([_field_index(names, f) for f in fields])
     kept = [names[i] for i in cols]
-    m, nx, nc = batch.size, batch.x.shape[1], batch.u_applied.shape[1]
+    m, nx, nc = batch.size, batch.x.shape[1], batch.u_command.shape[1]
     x, ua, uc = batch.x.copy(), batch.u_applied.copy(), batch.u_command.copy()
     ws = np.zeros((m, flat.workspace_buffer(batch.n_modes, nc).size))
     xdot, out = np.zeros((m, nx)), np.zeros((m, S.N_OUTPUTS))
@@ -106,9 +106,9 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
         while step < n_steps:
             stop = min(step + window, n_steps)
             rows = np.full((m, n_records_in(step, stop, record_every), len(names)), np.nan)
-            run_window(x, ua, uc, batch.flat_params, ws, batch.limits, batch.env, batch.schedules, sched_index,
-                       batch.steps_per_update, record_every, batch.dt, step, stop, rows, xdot, out, status,
-                       steps_done)
+            run_window(x, ua, uc, batch.flat_params, ws, batch.limits, batch.env, batch.schedules,
+                       batch.disturbances, sched_index, batch.steps_per_update, record_every, batch.dt, step, stop,
+                       rows, xdot, out, status, steps_done)
             rows = rows[:, :, cols]
             stats.add(rows)
             if chunks is not None:
