@@ -13,4 +13,18 @@ try:
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["__version__"]
+from importlib import import_module as _import_module
+
+# Loaded on first use, so `import flexflight` stays cheap for the command line.
+_EXPORTS = {"ensemble": "flexflight.server.ensemble", "Member": "flexflight.server.ensemble",
+            "EnsembleResult": "flexflight.server.ensemble"}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'flexflight' has no attribute {name!r}")
+    value = getattr(_import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value

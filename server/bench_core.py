@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from flexflight.server.core import flat
+from flexflight.server.ensemble import bench as ensemble_bench
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
 from flexflight.server.vehicle.synthetic import with_modes
@@ -24,6 +25,7 @@ from flexflight.server.vehicle.synthetic import with_modes
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=1_000_000, help="steps per jitted-loop repetition")
     parser.add_argument("--repeat", type=int, default=5, help="repetitions (the median is reported)")
+    ensemble_bench.add_arguments(parser)
 
 
 def _median_rate(fn, count: int, repeat: int, clock=time.perf_counter) -> float:
@@ -57,6 +59,8 @@ def python_call_us(sim: Simulation, calls: int, repeat: int) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.ensemble:
+        return ensemble_bench.run(args)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {os.cpu_count()} cores, load average {load:.2f} (1 min)")
     b1 = load_vehicle(DEFAULT_VEHICLE_PATH)

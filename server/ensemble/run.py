@@ -55,6 +55,8 @@ class _Stats:
         self.last = np.full((m, f), np.nan)
 
     def add(self, rows: np.ndarray) -> None:  # rows: (M, R, F)
+        if rows.shape[1] == 0:
+            return
         good = np.isfinite(rows[:, :, :1])  # a stopped member's rows are NaN throughout
         self.lo = np.fmin(self.lo, np.nanmin(np.where(good, rows, np.inf), axis=1))
         self.hi = np.fmax(self.hi, np.nanmax(np.where(good, rows, -np.inf), axis=1))
