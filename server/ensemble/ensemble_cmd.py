@@ -40,7 +40,20 @@ class ProgressBar:
         sys.stderr.flush()
 
 
+def one_line_errors(verb: str, fn, args) -> int:
+    """Bad input (study, vehicle, maneuver, trim, option) is one line on stderr, exit 2, no traceback."""
+    try:
+        return fn(args)
+    except (KeyError, ValueError, OSError) as e:  # StudyError, VehicleError, TrimError, ManeuverError are ValueErrors
+        print(f"flexflight {verb}: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
+        return 2
+
+
 def run(args: argparse.Namespace) -> int:
+    return one_line_errors("ensemble", _run, args)
+
+
+def _run(args: argparse.Namespace) -> int:
     study = load_study(args.study)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")

@@ -273,7 +273,9 @@ def load_study(path: Path | str) -> Study:
         axes = [_values(grid, k) for k in keys]
         for combo in itertools.product(*axes):
             raw = dict(zip(keys, combo))
-            fields = {**base, **_member_fields(Section(path, raw, "grid"), study_dir, cache)}
+            values = Section(path, raw, "grid")
+            values.lines = top.lines
+            fields = {**base, **_member_fields(values, study_dir, cache)}
             fields["name"] = "grid:" + ",".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                                                  for k, v in raw.items())
             members.append(_member(grid, fields))
