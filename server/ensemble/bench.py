@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import statistics
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--member-steps", type=int, default=2000, help="steps per member per repetition (--ensemble)")
     if "--json" not in known:
         parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--no-kernel-code", action="store_true", help="skip the (slow) machine-code inspection")
     if "--repeat" not in known:
         parser.add_argument("--repeat", type=int, default=5, help="repetitions (the median is reported)")
 
@@ -51,19 +53,44 @@ def _median(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
+LIBM = ("sin", "cos", "sincos", "tan", "atan", "atan2", "asin", "acos", "pow", "exp", "log")
+_ARITH = r"\bv(?:add|mul|sub|div|fmadd\w*|fnmadd\w*|fmsub\w*|fnmsub\w*)"
+
+
 def kernel_code() -> dict:
-    """Counts in the batch kernel's machine code (all callees are compiled into it)."""
-    asm = "\n".join(run_window.inspect_asm().values())
-    calls = re.findall(r"call[a-z]*\s+\*?[^\n]*?(sin|cos|tan|atan2|asin|acos|pow|exp|log|sqrt)\b", asm)
-    counts: dict = {}
-    for c in calls:
-        counts[c] = counts.get(c, 0) + 1
-    return {
-        "packed_double_instructions": len(re.findall(r"\bv?\w+pd\s", asm)),
-        "scalar_double_instructions": len(re.findall(r"\bv?\w+sd\s", asm)),
-        "ymm_or_zmm_operands": len(re.findall(r"%[yz]mm\d+", asm)),
-        "libm_call_sites": counts,
-    }
+    """Per compiled function of the batch kernel: libm call sites and packed vs scalar double arithmetic.
+
+    Compiles a fresh, uncached copy (numba cannot show cached machine code);
+    takes ~20 s.  libm calls go through a register (movabs $sym, reg; call *reg), counted per call.
+    """
+    sig = run_window.signatures[0]
+    fresh = numba.njit(parallel=True, nogil=True)(run_window.py_func)
+    fresh.compile(sig)
+    asm = fresh.inspect_asm(sig)
+    out = {}
+    for body in re.split(r"\n(?=[_A-Za-z][\w.$]*:\n)", asm):
+        label = body.split(":", 1)[0]
+        name = re.search(r"(eom\d+\w+?|flat\d+\w+?|rk4\d+\w+?|envelope\d+\w+?|kernel\d+\w+?|parfor_gufunc)B\d", label)
+        if not name:
+            continue
+        calls: dict = {}
+        loaded: dict = {}  # register -> symbol it holds (one load may serve several calls)
+        for line in body.splitlines():
+            load = re.search(r"movabsq\s+\$([A-Za-z_][\w.]*),\s*(%\w+)", line)
+            if load:
+                loaded[load.group(2)] = load.group(1)
+                continue
+            call = re.search(r"callq?\s+(?:\*(%\w+)|([A-Za-z_][\w.]*))", line)
+            if call:
+                sym = loaded.get(call.group(1)) if call.group(1) else call.group(2)
+                if sym in LIBM:
+                    calls[sym] = calls.get(sym, 0) + 1
+        key = re.sub(r"^\w+?\d+", "", name.group(1)) if name.group(1) != "parfor_gufunc" else "prange body"
+        out[key] = {"libm_call_sites": calls,
+                    "packed_double_arith": len(re.findall(_ARITH + r"pd\s", body)),
+                    "scalar_double_arith": len(re.findall(_ARITH + r"sd\s", body)),
+                    "ymm_or_zmm_operands": len(re.findall(r"%[yz]mm\d+", body))}
+    return out
 
 
 def measure(members: int, steps: int, repeat: int) -> dict:
@@ -93,6 +120,9 @@ def measure(members: int, steps: int, repeat: int) -> dict:
         "repeat": repeat, "targets": TARGETS,
     }
     out["meets_targets"] = {k: bool(out[k] >= v) for k, v in TARGETS.items()}
+    libm = libm_ns_per_vehicle_step(repeat=repeat)
+    out["libm_ns_per_vehicle_step"] = libm
+    out["one_core_ceiling_from_libm_alone"] = 1e9 / libm
     return out
 
 
@@ -100,15 +130,41 @@ def run(args: argparse.Namespace) -> int:
     if args.members < 1 or args.member_steps < 1:
         raise ValueError("--members and --member-steps must be >= 1")
     result = measure(args.members, args.member_steps, args.repeat)
-    result["kernel_code"] = kernel_code()
+    if not args.no_kernel_code:
+        result["kernel_code"] = kernel_code()
     assert np.isfinite(result["ensemble_vehicle_steps_per_s"])
     if args.json:
         print(json.dumps(result, indent=1))
     else:
         for key in ("ensemble_vehicle_steps_per_s", "ensemble_one_core_vehicle_steps_per_s",
-                    "single_vehicle_steps_per_s"):
+                    "single_vehicle_steps_per_s", "one_core_ceiling_from_libm_alone"):
             print(f"{key:40s} {result[key]:14,.0f}")
+        print(f"{'libm_ns_per_vehicle_step':40s} {result['libm_ns_per_vehicle_step']:14.0f}")
         for key in ("ratio_all_cores_to_single", "ratio_one_core_to_single", "ratio_all_cores_to_one_core"):
             print(f"{key:40s} {result[key]:14.2f}")
-        print(f"kernel code: {result['kernel_code']}")
+        for name, code in result.get("kernel_code", {}).items():
+            print(f"kernel code {name:22s} {code}")
     return 0
+
+
+# The libm calls of one vehicle-step, as counted in the machine code (kernel_code): per derivative
+# evaluation pow 2, exp 1, asin 1, atan2 1, sin+cos 3 (sincos); four evaluations per RK4 step, plus the
+# envelope check's atan2 and asin.  They stay scalar even where the compiler vectorizes (no SVML).
+@numba.njit(nogil=True)
+def _libm_step_calls(a, b, out):
+    acc = 0.0
+    for i in range(a.shape[0]):
+        x, y = a[i], b[i]
+        for _ in range(4):
+            acc += math.pow(x, 0.7) + math.pow(y, 1.3) + math.exp(-x) + math.asin(y - 0.5) + math.atan2(y, x)
+            acc += math.sin(x) + math.cos(x) + math.sin(y) + math.cos(y) + math.sin(x + y) + math.cos(x + y)
+        acc += math.atan2(x, y) + math.asin(x - 0.5)
+    out[0] = acc
+
+
+def libm_ns_per_vehicle_step(n: int = 200_000, repeat: int = 3) -> float:
+    """Wall time of one vehicle-step's libm calls alone (a floor no batch layout removes without SVML)."""
+    rng = np.random.default_rng(0)
+    a, b, out = rng.uniform(0.1, 0.9, n), rng.uniform(0.1, 0.9, n), np.zeros(1)
+    _libm_step_calls(a[:10], b[:10], out)
+    return 1e9 * _median(lambda: _libm_step_calls(a, b, out), repeat) / n
