@@ -1,0 +1,228 @@
+"""Stepping, envelope check and packing for the vectorized kernel (server.ensemble.lanes).
+
+Members are grouped in blocks of LANES; a block is one prange task.  Arrays
+are [block, quantity, lane].  The last block is padded with copies of its
+first member, whose results are dropped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from flexflight.server.core import envelope as E
+from flexflight.server.core import params as P
+from flexflight.server.core import state as S
+from flexflight.server.core.flat import HEADER, field_sizes
+from flexflight.server.core.jit import _jit
+from flexflight.server.ensemble.kernel import _record
+from flexflight.server.ensemble.lanes import LANES, derivatives, fast
+from flexflight.server.ensemble.members import Batch
+
+
+@fast
+def violations(x, env, code):
+    """code[l] = the core's envelope.violation for lane l (0 when fine)."""
+    n = x.shape[0]
+    n_modes = (n - S.N_RIGID) // 2
+    for l in range(LANES):
+        c = 0
+        for i in range(n):
+            if not np.isfinite(x[i, l]):
+                c = E.NON_FINITE
+                break
+        if c == 0:
+            u, v, w = x[S.VEL_U, l], x[S.VEL_V, l], x[S.VEL_W, l]
+            airspeed = math.sqrt(u * u + v * v + w * w)
+            altitude = -x[S.POS_D, l]
+            if airspeed < env[E.ENV_AIRSPEED_MIN, l] or airspeed > env[E.ENV_AIRSPEED_MAX, l]:
+                c = E.AIRSPEED
+            elif altitude < env[E.ENV_ALTITUDE_MIN, l] or altitude > env[E.ENV_ALTITUDE_MAX, l]:
+                c = E.ALTITUDE
+            else:
+                alpha = math.atan2(w, u)
+                beta = math.asin(v / airspeed)
+                if alpha < env[E.ENV_ALPHA_MIN, l] or alpha > env[E.ENV_ALPHA_MAX, l]:
+                    c = E.ALPHA
+                elif beta < env[E.ENV_BETA_MIN, l] or beta > env[E.ENV_BETA_MAX, l]:
+                    c = E.BETA
+                else:
+                    for i in range(S.P_RATE, S.R_RATE + 1):
+                        if abs(x[i, l]) > env[E.ENV_BODY_RATE_MAX, l]:
+                            c = E.BODY_RATE
+                            break
+                    if c == 0:
+                        for i in range(n_modes):
+                            if abs(x[S.ETA0 + i, l]) > env[E.ENV_ETA_ABS_MAX, l]:
+                                c = E.ETA
+                                break
+        code[l] = c
+
+
+@fast
+def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
+                 co, fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
+                 urow, xdot, y, rec_row):
+    nx, nc, nu = x.shape[0], uc.shape[0], ua.shape[0]
+    n_updates = sched.shape[0]
+    half, sixth = 0.5 * dt, dt / 6.0
+    for step in range(step0, step1):
+        if step % spu == 0:
+            j = min(step // spu, n_updates - 1)
+            for c in range(nc):
+                for l in range(LANES):
+                    uc[c, l] = sched[j, c, l]
+            for c in range(nu - nc):
+                for l in range(LANES):
+                    ua[nc + c, l] = dist[j, c, l]
+        for c in range(nc):  # actuators: clamp, rate limit (rk4.actuate)
+            for l in range(LANES):
+                target = min(max(uc[c, l], lim[c, l]), lim[nc + c, l])
+                st = lim[2 * nc + c, l] * dt
+                ua[c, l] += min(max(target - ua[c, l], -st), st)
+        for i in range(nx):
+            for l in range(LANES):
+                xp[i, l] = x[i, l]
+        derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q)
+        for i in range(nx):
+            for l in range(LANES):
+                xt[i, l] = x[i, l] + half * k1[i, l]
+        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k2, t, z, q)
+        for i in range(nx):
+            for l in range(LANES):
+                xt[i, l] = x[i, l] + half * k2[i, l]
+        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k3, t, z, q)
+        for i in range(nx):
+            for l in range(LANES):
+                xt[i, l] = x[i, l] + dt * k3[i, l]
+        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k4, t, z, q)
+        for i in range(nx):
+            for l in range(LANES):
+                x[i, l] += sixth * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
+        violations(x, env, code)
+        for l in range(LANES):
+            if status[l] == 0 and code[l] != 0:
+                status[l] = code[l]
+                done[l] = step
+            if status[l] != 0:  # stopped: held at its last good state
+                for i in range(nx):
+                    x[i, l] = xp[i, l]
+        if (step + 1) % record_every == 0:
+            r = (step + 1) // record_every - step0 // record_every - 1
+            for l in range(LANES):
+                if status[l] != 0:
+                    continue
+                for i in range(nx):
+                    xrow[i] = x[i, l]
+                for c in range(nu):
+                    urow[c] = ua[c, l]
+                _record(xrow, urow, flat_params[l], ws, xdot, y, rec_row, nx, nu)
+                for f in range(rec_row.shape[0]):
+                    rec[r, f, l] = rec_row[f]
+    for l in range(LANES):
+        if status[l] == 0:
+            done[l] = step1
+
+
+@_jit(parallel=True, nogil=True)
+def run_blocks(x, ua, uc, lim, env, cmd_table, wind_table, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm, co,
+               fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow, urow,
+               xdot, y, rec_row):
+    for b in numba.prange(x.shape[0]):
+        block_window(x[b], ua[b], uc[b], lim[b], env[b], cmd_table[b], wind_table[b], spu, record_every, dt, step0, step1,
+                     sc[b], J[b], Ji[b], om[b], ze[b], mm[b], co[b], fad[b], fbd[b], k1[b], k2[b], k3[b], k4[b],
+                     xt[b], xp[b], t[b], z[b], q[b], code[b], status[b], done[b], rec[b], flat_params[b], ws[b],
+                     xrow[b], urow[b], xdot[b], y[b], rec_row[b])
+
+
+def to_lanes(a: np.ndarray, n_blocks: int) -> np.ndarray:
+    """(M, ...) -> (blocks, ..., LANES), padding with copies of member 0 of the last block."""
+    m = a.shape[0]
+    pad = n_blocks * LANES - m
+    if pad:
+        a = np.concatenate([a, np.repeat(a[m - (m % LANES or LANES): m - (m % LANES or LANES) + 1], pad, axis=0)])
+    a = a.reshape((n_blocks, LANES) + a.shape[1:])
+    return np.ascontiguousarray(np.moveaxis(a, 1, -1))
+
+
+def from_lanes(a: np.ndarray, m: int) -> np.ndarray:
+    """Inverse of to_lanes: (blocks, ..., LANES) -> (M, ...)."""
+    a = np.moveaxis(a, -1, 1)
+    return a.reshape((-1,) + a.shape[2:])[:m]
+
+
+def unpack_params(batch: Batch) -> list[np.ndarray]:
+    """The flat parameter rows, split into the CoreParams fields, each (M, ...)."""
+    n_modes, nc = batch.n_modes, len(batch.control_names)
+    rows = P.N_RIGID_ROWS + n_modes
+    sizes = field_sizes(n_modes, nc)
+    shapes = [(P.N_SCALARS,), (3, 3), (3, 3), (n_modes,), (n_modes,), (n_modes,), (rows, sizes[6] // rows),
+              (rows,), (rows,), (n_modes,)]
+    out, o = [], HEADER
+    for size, shape in zip(sizes, shapes):
+        out.append(batch.flat_params[:, o:o + size].reshape((batch.size,) + shape))
+        o += size
+    return out
+
+
+def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "all", fields=None,
+                    window_steps: int | None = None, threads: int | None = None, progress=None):
+    """`run.run_batch` through the vectorized kernel (same inputs, same BatchResult)."""
+    from flexflight.server.core import flat
+    from flexflight.server.ensemble.kernel import record_initial
+    from flexflight.server.ensemble.run import KEEP, BatchResult, _field_index, _Stats
+
+    if keep not in KEEP:
+        raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
+    names = batch.field_names()
+    cols = np.arange(len(names)) if fields is None else np.array([_field_index(names, f) for f in fields])
+    m, nx, nc, nu, nf = batch.size, batch.x.shape[1], batch.u_command.shape[1], batch.u_applied.shape[1], len(names)
+    nb = -(-m // LANES)
+    L = lambda a: to_lanes(np.asarray(a, dtype=float), nb)  # noqa: E731
+    x, ua, uc, lim, env = L(batch.x), L(batch.u_applied), L(batch.u_command), L(batch.limits), L(batch.env)
+    sched, dist = L(batch.schedules), L(batch.disturbances)
+    params = [L(p) for p in unpack_params(batch)]
+    sc, J, Ji, om, ze, mm, co, fad, fbd, _ = params
+    rows_q, n_terms = co.shape[1], co.shape[2]
+    scratch = [np.zeros((nb, nx, LANES)) for _ in range(6)]
+    t, z, q = np.zeros((nb, 16, LANES)), np.zeros((nb, n_terms, LANES)), np.zeros((nb, 3, rows_q, LANES))
+    code, status, done = (np.zeros((nb, LANES), dtype=np.int64) for _ in range(3))
+    padded = np.concatenate([batch.flat_params, np.repeat(batch.flat_params[:1], nb * LANES - m, axis=0)])
+    fp = np.ascontiguousarray(padded.reshape(nb, LANES, -1))
+    ws = np.zeros((nb, flat.workspace_buffer(batch.n_modes, nc).size))
+    xrow, urow, xdot = np.zeros((nb, nx)), np.zeros((nb, nu)), np.zeros((nb, nx))
+    y, rec_row = np.zeros((nb, S.N_OUTPUTS)), np.zeros((nb, nf))
+    window = max(record_every, (window_steps or 10_000) // record_every * record_every)
+    first = np.zeros((m, nf))
+    ws_m = np.zeros((m, ws.shape[1]))
+    record_initial(batch.x.copy(), batch.u_applied.copy(), batch.flat_params, ws_m, np.zeros((m, nx)),
+                   np.zeros((m, S.N_OUTPUTS)), first)
+    stats = _Stats(m, len(cols))
+    stats.add(first[:, None, cols])
+    chunks = [first[:, None, cols]] if keep == "all" else None
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(threads or old, numba.config.NUMBA_NUM_THREADS))
+    try:
+        step = 0
+        while step < n_steps:
+            stop = min(step + window, n_steps)
+            n_rec = stop // record_every - step // record_every
+            rec = np.full((nb, n_rec, nf, LANES), np.nan)
+            run_blocks(x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
+                       sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
+                       urow, xdot, y, rec_row)
+            rows = from_lanes(rec, m)[:, :, cols]
+            stats.add(rows)
+            if chunks is not None:
+                chunks.append(rows)
+            step = stop
+            if progress is not None:
+                progress(step, n_steps)
+    finally:
+        numba.set_num_threads(old)
+    t_rec = np.arange(n_steps // record_every + 1) * record_every * batch.dt
+    records = np.concatenate(chunks, axis=1) if chunks is not None else None
+    return BatchResult([names[i] for i in cols], t_rec, records, stats.result(), from_lanes(status, m),
+                       from_lanes(done, m) if n_steps else np.zeros(m, dtype=np.int64))
