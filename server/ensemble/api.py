@@ -25,7 +25,7 @@ def vehicle_path(vehicle: Vehicle | Path | str) -> Vehicle | Path:
 def ensemble(vehicle: Vehicle | Path | str, members, duration_s: float, *, rate_hz: float = 1000.0,
              command_rate_hz: float = 100.0, record_hz: float = 100.0, keep: str = "all", fields=None,
              threads: int | None = None, scheduler: str | None = None, workers: int | None = None,
-             chunk_size: int | None = None, progress=None) -> EnsembleResult:
+             chunk_size: int | None = None, progress=None, exact: bool = True) -> EnsembleResult:
     """Simulate every member for duration_s; each member equals its own single-vehicle run.
 
     members: `Member`s or dicts of Member fields.  keep: "all" (named arrays
@@ -34,6 +34,9 @@ def ensemble(vehicle: Vehicle | Path | str, members, duration_s: float, *, rate_
     threads: cores for a local run.  scheduler ('tcp://HOST:8786') or workers
     (a local cluster of that many processes) run the members on Dask in
     chunks of chunk_size.  progress(done, total) is called as the run advances.
+    exact=True runs each member through the core's own kernels (bit-identical
+    to a single-vehicle Simulation run); exact=False through the vectorized
+    lane kernel (faster, equal to round-off: docs/ensemble.md).
     """
     members = [m if isinstance(m, Member) else Member(**m) for m in members]
     for i, m in enumerate(members):
@@ -47,7 +50,8 @@ def ensemble(vehicle: Vehicle | Path | str, members, duration_s: float, *, rate_
     if scheduler or workers:
         from flexflight.server.ensemble.cluster import run_distributed
 
-        raw = run_distributed(batch, n_steps, record_every, keep, fields, scheduler, workers, chunk_size, progress)
+        raw = run_distributed(batch, n_steps, record_every, keep, fields, scheduler, workers, chunk_size, progress,
+                              exact)
     else:
-        raw = run_batch(batch, n_steps, record_every, keep, fields, threads=threads, progress=progress)
+        raw = run_batch(batch, n_steps, record_every, keep, fields, threads=threads, progress=progress, exact=exact)
     return EnsembleResult.from_batch(members, raw, rate_hz)

@@ -1,8 +1,10 @@
 """`flexflight bench --ensemble --json`: vehicle-steps per second of the batch kernel (asserts nothing).
 
 Measured in one run, side by side: the ensemble on all cores, the same
-ensemble on one core, and the single-vehicle jitted loop (`flat.steps_checked`
-on one B-1, what `Simulation.step` runs).  Each figure is the median of
+ensemble on one core (both kernels: vectorized and exact), and the
+single-vehicle jitted loop (`flat.steps_checked` on one B-1, what
+`Simulation.step` runs).  Rates per CPU second of this process are given too:
+on a loaded machine they are the steadier comparison of the kernels.  Each figure is the median of
 --repeat runs.  The machine may be shared: compare the ratios, not the
 absolute figures.  `kernel_code` counts what the compiler made of the batch
 kernel: packed (vector) floating-point instructions and calls to libm.
@@ -93,12 +95,27 @@ def kernel_code() -> dict:
     return out
 
 
+def _rates(fn, count: int, repeat: int) -> tuple[float, float]:
+    """(per wall second, per CPU second of this process) -- the second is what load does not disturb much."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        fn()
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    return count / statistics.median(walls), count / statistics.median(cpus)
+
+
 def measure(members: int, steps: int, repeat: int) -> dict:
     batch = pack(DEFAULT_VEHICLE_PATH, [Member(name=f"b1-{i}") for i in range(members)], steps, 1000.0, 1.0)
     all_cores = numba.config.NUMBA_NUM_THREADS
-    run_batch(batch, 10, 10, keep="summary")  # compile / load
-    t_all = _median(lambda: run_batch(batch, steps, steps, keep="summary", threads=all_cores), repeat)
-    t_one = _median(lambda: run_batch(batch, steps, steps, keep="summary", threads=1), repeat)
+    count = members * steps
+    rates = {}
+    for label, exact in (("vectorized", False), ("exact", True)):
+        run_batch(batch, 10, 10, keep="summary", exact=exact)  # compile / load
+        for cores, threads in (("all_cores", all_cores), ("one_core", 1)):
+            rates[(label, cores)] = _rates(lambda: run_batch(batch, steps, steps, keep="summary", threads=threads,
+                                                             exact=exact), count, repeat)
     sim = member_simulation(DEFAULT_VEHICLE_PATH, Member(), 1000.0)
     single_steps = max(steps * 50, 100_000)
     args = (sim.x, sim.u_applied, sim.u_command, sim._limits, sim.dt)
@@ -108,20 +125,27 @@ def measure(members: int, steps: int, repeat: int) -> dict:
         flat.steps_checked(*args, single_steps, sim._flat_params, sim._workspace, sim._env)
 
     single()
-    t_single = _median(single, repeat)
-    ens, one, solo = members * steps / t_all, members * steps / t_one, single_steps / t_single
+    solo, solo_cpu = _rates(single, single_steps, repeat)
+    ens, ens_cpu = rates[("vectorized", "all_cores")]
+    one, one_cpu = rates[("vectorized", "one_core")]
     out = {
         "members": members, "steps_per_member": steps, "cores": os.cpu_count(), "numba_threads": all_cores,
         "threading_layer": numba.threading_layer(),
         "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+        "kernel": "vectorized (exact=False; the exact kernel's figures under 'exact')",
         "ensemble_vehicle_steps_per_s": ens, "ensemble_one_core_vehicle_steps_per_s": one,
         "single_vehicle_steps_per_s": solo, "ratio_all_cores_to_single": ens / solo,
         "ratio_one_core_to_single": one / solo, "ratio_all_cores_to_one_core": ens / one,
+        "exact": {f"{cores}_vehicle_steps_per_s": rates[("exact", cores)][0] for cores in ("all_cores", "one_core")},
+        "per_cpu_second": {
+            "vectorized_one_core": one_cpu, "exact_one_core": rates[("exact", "one_core")][1],
+            "single_vehicle": solo_cpu, "vectorized_all_cores_per_cpu_second": ens_cpu,
+        },
         "repeat": repeat, "targets": TARGETS,
     }
     out["meets_targets"] = {k: bool(out[k] >= v) for k, v in TARGETS.items()}
     libm = libm_ns_per_vehicle_step(repeat=repeat)
-    out["libm_ns_per_vehicle_step"] = libm
+    out["libm_cpu_ns_per_vehicle_step"] = libm
     out["one_core_ceiling_from_libm_alone"] = 1e9 / libm
     return out
 
@@ -139,7 +163,9 @@ def run(args: argparse.Namespace) -> int:
         for key in ("ensemble_vehicle_steps_per_s", "ensemble_one_core_vehicle_steps_per_s",
                     "single_vehicle_steps_per_s", "one_core_ceiling_from_libm_alone"):
             print(f"{key:40s} {result[key]:14,.0f}")
-        print(f"{'libm_ns_per_vehicle_step':40s} {result['libm_ns_per_vehicle_step']:14.0f}")
+        print(f"{'libm_cpu_ns_per_vehicle_step':40s} {result['libm_cpu_ns_per_vehicle_step']:14.0f}")
+        print(f"exact kernel: {result['exact']}")
+        print(f"per CPU second: {result['per_cpu_second']}")
         for key in ("ratio_all_cores_to_single", "ratio_one_core_to_single", "ratio_all_cores_to_one_core"):
             print(f"{key:40s} {result[key]:14.2f}")
         for name, code in result.get("kernel_code", {}).items():
@@ -154,17 +180,17 @@ def run(args: argparse.Namespace) -> int:
 def _libm_step_calls(a, b, out):
     acc = 0.0
     for i in range(a.shape[0]):
-        x, y = a[i], b[i]
-        for _ in range(4):
+        for k in range(4):  # arguments differ per evaluation, so no call is shared or hoisted
+            x, y = a[i] + 1e-3 * k, b[i] - 1e-3 * k
             acc += math.pow(x, 0.7) + math.pow(y, 1.3) + math.exp(-x) + math.asin(y - 0.5) + math.atan2(y, x)
-            acc += math.sin(x) + math.cos(x) + math.sin(y) + math.cos(y) + math.sin(x + y) + math.cos(x + y)
-        acc += math.atan2(x, y) + math.asin(x - 0.5)
+            acc += math.sin(x) * math.cos(x) + math.sin(y) * math.cos(y) + math.sin(x + y) * math.cos(x + y)
+        acc += math.atan2(a[i], b[i]) + math.asin(a[i] - 0.5)
     out[0] = acc
 
 
 def libm_ns_per_vehicle_step(n: int = 200_000, repeat: int = 3) -> float:
-    """Wall time of one vehicle-step's libm calls alone (a floor no batch layout removes without SVML)."""
+    """CPU time of one vehicle-step's libm calls alone (a floor no batch layout removes without SVML)."""
     rng = np.random.default_rng(0)
     a, b, out = rng.uniform(0.1, 0.9, n), rng.uniform(0.1, 0.9, n), np.zeros(1)
     _libm_step_calls(a[:10], b[:10], out)
-    return 1e9 * _median(lambda: _libm_step_calls(a, b, out), repeat) / n
+    return 1e9 / _rates(lambda: _libm_step_calls(a, b, out), n, repeat)[1]

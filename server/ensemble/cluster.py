@@ -21,7 +21,7 @@ def default_chunk_size(n_members: int, n_workers: int) -> int:
 
 def run_distributed(batch: Batch, n_steps: int, record_every: int, keep: str = "all", fields=None,
                     scheduler: str | None = None, workers: int | None = None, chunk_size: int | None = None,
-                    progress=None) -> BatchResult:
+                    progress=None, exact: bool = True) -> BatchResult:
     """Run `batch` on a Dask cluster: `scheduler` (tcp://HOST:8786) or a local cluster of `workers` processes."""
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -41,7 +41,7 @@ def run_distributed(batch: Batch, n_steps: int, record_every: int, keep: str = "
         size = chunk_size or default_chunk_size(batch.size, n_workers)
         starts = list(range(0, batch.size, size))
         futures = [client.submit(run_batch, batch.take(slice(s, s + size)), n_steps, record_every, keep, fields,
-                                 None, threads, pure=False) for s in starts]
+                                 None, threads, None, exact, pure=False) for s in starts]
         index = {f.key: i for i, f in enumerate(futures)}
         parts: list[BatchResult | None] = [None] * len(futures)
         for done, future in enumerate(as_completed(futures), 1):

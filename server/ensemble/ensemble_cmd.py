@@ -20,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="run on a local Dask cluster of N worker processes")
     parser.add_argument("--scheduler", default=None, help="run on the Dask cluster at tcp://HOST:8786")
     parser.add_argument("--chunk-size", type=int, default=None, help="members per Dask task (default: 2 chunks per worker)")
+    parser.add_argument("--vectorized", action="store_true",
+                        help="the vectorized lane kernel (faster; equal to the exact one to round-off, not bit for bit)")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
 
@@ -67,7 +69,8 @@ def _run(args: argparse.Namespace) -> int:
     result = ensemble(study.vehicle, study.members, study.duration_s, rate_hz=study.rate_hz,
                       command_rate_hz=study.command_rate_hz, record_hz=study.record_hz, keep=study.keep,
                       fields=study.fields, threads=args.threads, scheduler=args.scheduler, workers=args.workers,
-                      chunk_size=args.chunk_size, progress=ProgressBar("ensemble", not args.quiet))
+                      chunk_size=args.chunk_size, progress=ProgressBar("ensemble", not args.quiet),
+                      exact=not args.vectorized)
     elapsed = time.perf_counter() - start
     data = result.save_npz(out / "ensemble.npz") if study.output_format == "npz" else \
         result.save_parquet(out / "ensemble.parquet")

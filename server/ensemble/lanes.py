@@ -20,24 +20,56 @@ from __future__ import annotations
 
 import math
 
+from numba.core.compiler import CompilerBase, DefaultPassBuilder
+from numba.core.compiler_machinery import FunctionPass, register_pass
+from numba.core.untyped_passes import TranslateByteCode
+
 from flexflight.server.core import params as P
 from flexflight.server.core import state as S
 from flexflight.server.core.atmosphere import atmosphere, RHO0
 from flexflight.server.core.jit import _jit
 
 LANES = 8
-fast = _jit(nogil=True, error_model="numpy")
+
+
+@register_pass(mutates_CFG=False, analysis_only=True)
+class _NoAlias(FunctionPass):
+    """Mark every array argument noalias: the lane kernels never pass one array twice, and
+    without it LLVM guards each lane loop with runtime overlap checks or gives up vectorizing."""
+
+    _name = "flexflight_noalias"
+
+    def __init__(self):
+        FunctionPass.__init__(self)
+
+    def run_pass(self, state):
+        state.flags.noalias = True
+        return False
+
+
+class _NoAliasCompiler(CompilerBase):
+    def define_pipelines(self):
+        pm = DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.add_pass_after(_NoAlias, TranslateByteCode)
+        pm.finalize()
+        return [pm]
+
+
+# Lane loops run to a lane count read from an array shape: a constant count gets the loops fully
+# unrolled into scalar code that the SLP vectorizer then leaves alone.
+fast = _jit(nogil=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
 
 
 @fast
 def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
     """xd[:, l] = f(x[:, l], u[:, l]) for every lane; t, z, q: scratch [k, LANES]."""
     n_modes = om.shape[0]
+    nl = x.shape[1]
     n_rows = P.N_RIGID_ROWS + n_modes
     n_surf = nc - 1
     n_static = P.COL_SURFACE0 + n_surf + n_modes
     wi = nc  # wind_body_mps.u, then v, w, then gust p, q, r
-    for l in range(LANES):  # scalar: libm calls
+    for l in range(nl):  # scalar: libm calls
         ua = x[S.VEL_U, l] - u[wi, l]
         va = x[S.VEL_V, l] - u[wi + 1, l]
         wa = x[S.VEL_W, l] - u[wi + 2, l]
@@ -54,7 +86,7 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         t[8, l] = math.sin(x[S.PSI, l])
         t[9, l] = math.cos(x[S.PSI, l])
         t[10, l] = u[nc - 1, l] * sc[P.S_MAX_THRUST, l] * (rho / RHO0) ** sc[P.S_THRUST_DENSITY_EXP, l]
-    for l in range(LANES):
+    for l in range(nl):
         inv_v = 1.0 / t[0, l]
         z[P.COL_CONST, l] = 1.0
         z[P.COL_ALPHA, l] = t[1, l]
@@ -66,25 +98,25 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         z[n_static + P.RCOL_R, l] = (x[S.R_RATE, l] - u[wi + 5, l]) * inv_v
         t[11, l] = inv_v
     for k in range(n_surf):
-        for l in range(LANES):
+        for l in range(nl):
             z[P.COL_SURFACE0 + k, l] = u[k, l]
     for j in range(n_modes):
-        for l in range(LANES):
+        for l in range(nl):
             z[P.COL_SURFACE0 + n_surf + j, l] = x[S.ETA0 + j, l]
             z[n_static + P.RCOL_ETA_DOT0 + j, l] = x[S.ETA0 + n_modes + j, l] * t[11, l]
     n_terms = co.shape[1]
     for r in range(n_rows):  # Q = qbar S (F . z), summed in term order
-        for l in range(LANES):
+        for l in range(nl):
             q[0, r, l] = 0.0
         for j in range(n_terms):
-            for l in range(LANES):
+            for l in range(nl):
                 q[0, r, l] += co[r, j, l] * z[j, l]
-        for l in range(LANES):
+        for l in range(nl):
             qs = t[3, l] * sc[P.S_AREA, l]
             q[0, r, l] = qs * q[0, r, l]
             q[1, r, l] = qs * t[11, l] * fad[r, l]
             q[2, r, l] = qs * t[11, l] * fbd[r, l]
-    for l in range(LANES):  # Table 1, the alpha_dot/beta_dot solve, Eq. (40), Eq. (29), navigation
+    for l in range(nl):  # Table 1, the alpha_dot/beta_dot solve, Eq. (40), Eq. (29), navigation
         mass, g = sc[P.S_MASS, l], sc[P.S_GRAVITY, l]
         thrust = t[10, l]
         tx = thrust * sc[P.S_THRUST_AXIS, l]
@@ -147,7 +179,7 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         xd[S.POS_D, l] = -sth * uu + sphi * cth * vv + cphi * cth * ww
     for i in range(n_modes):  # modal equations
         r = P.N_RIGID_ROWS + i
-        for l in range(LANES):
+        for l in range(nl):
             qe = q[0, r, l] + (q[1, r, l] * t[12, l] + q[2, r, l] * t[13, l])
             eta_dot = x[S.ETA0 + n_modes + i, l]
             o = om[i, l]

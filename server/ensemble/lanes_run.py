@@ -25,9 +25,9 @@ from flexflight.server.ensemble.members import Batch
 @fast
 def violations(x, env, code):
     """code[l] = the core's envelope.violation for lane l (0 when fine)."""
-    n = x.shape[0]
+    n, nl = x.shape[0], x.shape[1]
     n_modes = (n - S.N_RIGID) // 2
-    for l in range(LANES):
+    for l in range(nl):
         c = 0
         for i in range(n):
             if not np.isfinite(x[i, l]):
@@ -65,44 +65,44 @@ def violations(x, env, code):
 def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
                  co, fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
                  urow, xdot, y, rec_row):
-    nx, nc, nu = x.shape[0], uc.shape[0], ua.shape[0]
+    nx, nc, nu, nl = x.shape[0], uc.shape[0], ua.shape[0], x.shape[1]
     n_updates = sched.shape[0]
     half, sixth = 0.5 * dt, dt / 6.0
     for step in range(step0, step1):
         if step % spu == 0:
             j = min(step // spu, n_updates - 1)
             for c in range(nc):
-                for l in range(LANES):
+                for l in range(nl):
                     uc[c, l] = sched[j, c, l]
             for c in range(nu - nc):
-                for l in range(LANES):
+                for l in range(nl):
                     ua[nc + c, l] = dist[j, c, l]
         for c in range(nc):  # actuators: clamp, rate limit (rk4.actuate)
-            for l in range(LANES):
+            for l in range(nl):
                 target = min(max(uc[c, l], lim[c, l]), lim[nc + c, l])
                 st = lim[2 * nc + c, l] * dt
                 ua[c, l] += min(max(target - ua[c, l], -st), st)
         for i in range(nx):
-            for l in range(LANES):
+            for l in range(nl):
                 xp[i, l] = x[i, l]
         derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q)
         for i in range(nx):
-            for l in range(LANES):
+            for l in range(nl):
                 xt[i, l] = x[i, l] + half * k1[i, l]
         derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k2, t, z, q)
         for i in range(nx):
-            for l in range(LANES):
+            for l in range(nl):
                 xt[i, l] = x[i, l] + half * k2[i, l]
         derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k3, t, z, q)
         for i in range(nx):
-            for l in range(LANES):
+            for l in range(nl):
                 xt[i, l] = x[i, l] + dt * k3[i, l]
         derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k4, t, z, q)
         for i in range(nx):
-            for l in range(LANES):
+            for l in range(nl):
                 x[i, l] += sixth * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
         violations(x, env, code)
-        for l in range(LANES):
+        for l in range(nl):
             if status[l] == 0 and code[l] != 0:
                 status[l] = code[l]
                 done[l] = step
@@ -111,7 +111,7 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
                     x[i, l] = xp[i, l]
         if (step + 1) % record_every == 0:
             r = (step + 1) // record_every - step0 // record_every - 1
-            for l in range(LANES):
+            for l in range(nl):
                 if status[l] != 0:
                     continue
                 for i in range(nx):
@@ -121,7 +121,7 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
                 _record(xrow, urow, flat_params[l], ws, xdot, y, rec_row, nx, nu)
                 for f in range(rec_row.shape[0]):
                     rec[r, f, l] = rec_row[f]
-    for l in range(LANES):
+    for l in range(nl):
         if status[l] == 0:
             done[l] = step1
 

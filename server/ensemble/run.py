@@ -75,12 +75,19 @@ class _Stats:
 
 
 def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", fields=None,
-              window_steps: int | None = None, threads: int | None = None, progress=None) -> BatchResult:
+              window_steps: int | None = None, threads: int | None = None, progress=None,
+              exact: bool = True) -> BatchResult:
     """Run every member of `batch` for n_steps; record every `record_every` steps (and at t = 0).
 
     fields: names to keep (default all); threads: numba threads (default all);
-    progress(steps_done, n_steps) is called after each window.
+    progress(steps_done, n_steps) is called after each window.  exact: the
+    core's own kernels per member (bit-identical to Simulation); False: the
+    vectorized lane kernel (server.ensemble.lanes, equal to round-off).
     """
+    if not exact:
+        from flexflight.server.ensemble.lanes_run import run_batch_lanes
+
+        return run_batch_lanes(batch, n_steps, record_every, keep, fields, window_steps, threads, progress)
     if keep not in KEEP:
         raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
     if record_every < 1 or n_steps < 0:
