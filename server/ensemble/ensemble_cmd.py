@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from flexflight.server.cliopts import UsageError
 from flexflight.server.ensemble.api import ensemble
 from flexflight.server.ensemble.plots import field_plot
 from flexflight.server.ensemble.study import load_study
@@ -42,23 +43,10 @@ class ProgressBar:
         sys.stderr.flush()
 
 
-def one_line_errors(verb: str, fn, args) -> int:
-    """Bad input (study, vehicle, maneuver, trim, option) is one line on stderr, exit 2, no traceback."""
-    try:
-        return fn(args)
-    except (KeyError, ValueError, OSError) as e:  # StudyError, VehicleError, TrimError, ManeuverError are ValueErrors
-        print(f"flexflight {verb}: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
-        return 2
-
-
 def run(args: argparse.Namespace) -> int:
-    return one_line_errors("ensemble", _run, args)
-
-
-def _run(args: argparse.Namespace) -> int:
-    study = load_study(args.study)
+    study = load_study(args.study)  # a bad study: StudyError, one line from the CLI (exit 2)
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
     out = args.out or Path(f"{args.study.stem}-results")
     out.mkdir(parents=True, exist_ok=True)
     n = len(study.members)

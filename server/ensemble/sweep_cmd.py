@@ -19,7 +19,8 @@ import numpy as np
 from flexflight.clients import maneuvers
 from flexflight.server.analysis.table7 import PAPER, format_paper, format_roots
 from flexflight.server.ensemble.api import ensemble, vehicle_path
-from flexflight.server.ensemble.ensemble_cmd import ProgressBar, one_line_errors
+from flexflight.server.cliopts import UsageError
+from flexflight.server.ensemble.ensemble_cmd import ProgressBar
 from flexflight.server.ensemble.members import Member
 from flexflight.server.ensemble.study import MANEUVERS_DIR
 from flexflight.server.ensemble.sweep import bode_family, parse_range, sweep
@@ -110,11 +111,10 @@ def _plots(s, out: Path, doublet) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    return one_line_errors("sweep", _run, args)
-
-
-def _run(args: argparse.Namespace) -> int:
-    ks = parse_range(args.stiffness)
+    try:
+        ks = parse_range(args.stiffness)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     path = vehicle_path(args.vehicle)
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
