@@ -14,10 +14,10 @@ import scipy.signal
 from flexflight.clients import maneuvers
 from flexflight.server.analysis.linear import linearize
 from flexflight.server.ensemble import Member, ensemble
-from flexflight.server.ensemble.members import member_simulation, pack
+from flexflight.server.ensemble.members import member_simulation, member_vehicle, pack
 from flexflight.server.ensemble.run import STATS, run_batch
 from flexflight.server.ensemble.study import MANEUVERS_DIR
-from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH
+from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
 
 RATE = 1000.0
 DOUBLET = maneuvers.load(MANEUVERS_DIR / "elevator_doublet.yaml")
@@ -136,6 +136,16 @@ def test_small_doublet_follows_the_linear_model():
     small, large = _departure_from_linear(0.05), _departure_from_linear(5.0)
     assert small < 5e-4
     assert large > 10 * small
+
+
+def test_member_vehicle_is_the_vehicle_file_with_the_members_parameters():
+    v = member_vehicle(DEFAULT_VEHICLE_PATH, Member(stiffness=0.37, damping=2.0, mass=1.1))
+    ref = load_vehicle(DEFAULT_VEHICLE_PATH, frequency_scale=0.37)
+    np.testing.assert_array_equal(v.mode_omega_radps, ref.mode_omega_radps)
+    np.testing.assert_array_equal(v.mode_zeta, 2.0 * ref.mode_zeta)
+    assert v.mass_kg == 1.1 * ref.mass_kg
+    np.testing.assert_array_equal(v.inertia_kgm2, 1.1 * ref.inertia_kgm2)
+    np.testing.assert_array_equal(v.coef_static, ref.coef_static)
 
 
 def test_members_must_share_a_layout_and_seeds_need_turbulence():

@@ -55,13 +55,16 @@ def test_study_errors_name_file_key_and_line(tmp_path, edit, key, line):
     with pytest.raises(StudyError) as err:
         load_study(path)
     message = str(err.value)
-    assert message.startswith(f"{path}: {key} (line {line}):"), message
+    assert message.startswith(f"{path}:{line}: {key}: "), message
 
 
 def test_study_that_is_not_yaml_is_one_clear_error(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("format: [unclosed\n")
     with pytest.raises(StudyError, match=r"not valid YAML at line 2"):
+        load_study(path)
+    path.write_text(SMALL.format(keep="all", fmt="npz") + "duration: 3 s\n")
+    with pytest.raises(StudyError, match=r":13: duration: given twice \(first at line 3\)"):
         load_study(path)
 
 
@@ -102,5 +105,5 @@ def test_cli_bad_study_is_one_line_without_traceback(tmp_path):
     path.write_text(SMALL.format(keep="sometimes", fmt="npz"))
     run = _cli(path, "-o", tmp_path / "out")
     assert run.returncode != 0
-    assert "keep (line 4): expected one of all, summary" in run.stderr
+    assert ":4: keep: expected one of all, summary" in run.stderr
     assert "Traceback" not in run.stderr

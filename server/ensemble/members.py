@@ -80,15 +80,17 @@ def disturbance_table(member: Member, n_updates: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=64)
-def _loaded(path: str, variant: str | None, stiffness: float) -> Vehicle:
-    return load_vehicle(path, variant=variant, frequency_scale=None if stiffness == 1.0 else stiffness)
+def _loaded(path: str, variant: str | None) -> Vehicle:
+    return load_vehicle(path, variant=variant)
 
 
 def member_vehicle(base: Vehicle | Path | str, member: Member) -> Vehicle:
     """The vehicle of one member (the base file with the member's parameters)."""
     path = base.source_path if isinstance(base, Vehicle) else Path(base)
     variant = member.variant if member.variant is not None else (base.variant if isinstance(base, Vehicle) else None)
-    v = _loaded(str(path), variant, float(member.stiffness))
+    v = _loaded(str(path), variant)
+    if member.stiffness != 1.0:  # the same product as load_vehicle(frequency_scale=k), without re-reading the file
+        v = dataclasses.replace(v, mode_omega_radps=frozen_array(np.asarray(v.mode_omega_radps) * member.stiffness))
     if member.damping != 1.0:
         v = dataclasses.replace(v, mode_zeta=frozen_array(np.asarray(v.mode_zeta) * member.damping))
     if member.mass != 1.0:

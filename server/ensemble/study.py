@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from flexflight.clients import maneuvers
 from flexflight.server.core import state as S
@@ -43,6 +42,7 @@ from flexflight.server.ensemble.members import Member
 from flexflight.server.ensemble.run import KEEP
 from flexflight.server.vehicle import VEHICLES_DIR
 from flexflight.server.vehicle.keyed import KeyedError, KeyedSection
+from flexflight.server.vehicle.strict_yaml import LineDict, LineList, read_yaml
 
 FORMAT = "flexflight-ensemble/1"
 MANEUVERS_DIR = Path(maneuvers.__file__).resolve().parents[1] / "examples" / "maneuvers"
@@ -55,56 +55,19 @@ UNIT_DIMENSION = {"m": "length", "m/s": "speed", "rad": "angle", "rad/s": "angul
 
 
 class StudyError(KeyedError):
-    """A study file is unusable: names the file, the key (and its line) and the problem."""
-
-
-def _key_lines(text: str) -> dict[str, int]:
-    """Line (1-based) of every key path ('members[2].stiffness') in a YAML text."""
-    lines: dict[str, int] = {}
-
-    def walk(node, path):
-        if isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                p = f"{path}.{k.value}" if path else str(k.value)
-                lines[p] = k.start_mark.line + 1
-                walk(v, p)
-        elif isinstance(node, yaml.SequenceNode):
-            for i, v in enumerate(node.value):
-                p = f"{path}[{i}]"
-                lines[p] = v.start_mark.line + 1
-                walk(v, p)
-
-    try:
-        walk(yaml.compose(text), "")
-    except yaml.YAMLError:
-        pass
-    return lines
+    """A study file is unusable: names the file, the line, the key and the problem."""
 
 
 class Section(KeyedSection):
     error = StudyError
-    lines: dict[str, int] = {}
-
-    def fail(self, name: str, problem: str):
-        key = self.path(name)
-        probe = key
-        while probe and probe not in self.lines:  # nearest enclosing key that has a line
-            probe = probe.rsplit(".", 1)[0] if "." in probe else ""
-        line = self.lines.get(probe)
-        raise self.error(self.file, f"{key} (line {line})" if line else key, problem)
-
-    def section(self, name, default=...):
-        sub = super().section(name, default)
-        if sub is not None:
-            sub.lines = self.lines
-        return sub
 
     def item(self, name: str, index: int, data) -> Section:
-        sub = Section(self.file, data, f"{self.path(name)}[{index}]") if isinstance(data, dict) else None
-        if sub is None:
-            self.fail(f"{name}[{index}]", f"expected a mapping, got {data!r}")
-        sub.lines = self.lines
-        return sub
+        """Section for item `index` of the list under `name`."""
+        if not isinstance(data, dict):
+            seq = self.data.get(name)
+            line = seq.lines[index] if isinstance(seq, LineList) and index < len(seq.lines) else None
+            raise self.error(self.file, f"{self.path(name)}[{index}]", f"expected a mapping, got {data!r}", line=line)
+        return Section(self.file, data, f"{self.path(name)}[{index}]")
 
 
 @dataclass
@@ -200,32 +163,14 @@ def _values(grid: Section, key: str) -> list:
         count = rng.raw("count")
         rng.finish()
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-            grid.fail(f"{key}.count", f"expected a positive integer, got {count!r}")
+            rng.fail("count", f"expected a positive integer, got {count!r}")
         return list(np.linspace(lo, hi, count))
     grid.fail(key, "expected a list of values or {from, to, count}")
 
 
-def _combine(base: dict, study_dir: Path, cache: dict, sec: Section, overrides: dict, where: str) -> Member:
-    fields = {**base, **_member_fields(Section(sec.file, overrides, where), study_dir, cache)} if overrides else dict(base)
-    try:
-        return Member(**fields)
-    except ValueError as e:
-        sec.fail(where.split(".", 1)[-1] if "." in where else where, str(e))
-
-
 def load_study(path: Path | str) -> Study:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-        data = yaml.safe_load(text)
-    except OSError as e:
-        raise StudyError(path, "", f"cannot read file: {e.strerror or e}") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise StudyError(path, "", f"not valid YAML{where}: {getattr(e, 'problem', e)}") from None
-    top = Section(path, data if data is not None else {})
-    top.lines = _key_lines(text)
+    top = Section(path, read_yaml(path, StudyError))  # the project's strict reader: lines, no duplicate keys
     if top.text("format") != FORMAT:
         top.fail("format", f"expected {FORMAT!r}")
     study_dir = path.parent
@@ -272,10 +217,9 @@ def load_study(path: Path | str) -> Study:
                 grid.fail(k, f"cannot vary {k!r} on a grid (can: {', '.join(SAMPLED + ('variant', 'altitude', 'maneuver'))})")
         axes = [_values(grid, k) for k in keys]
         for combo in itertools.product(*axes):
-            raw = dict(zip(keys, combo))
-            values = Section(path, raw, "grid")
-            values.lines = top.lines
-            fields = {**base, **_member_fields(values, study_dir, cache)}
+            raw = LineDict(zip(keys, combo))
+            raw.lines, raw.line = grid.data.lines, grid.data.line
+            fields = {**base, **_member_fields(Section(path, raw, "grid"), study_dir, cache)}
             fields["name"] = "grid:" + ",".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                                                  for k, v in raw.items())
             members.append(_member(grid, fields))
