@@ -59,21 +59,34 @@ LIBM = ("sin", "cos", "sincos", "tan", "atan", "atan2", "asin", "acos", "pow", "
 _ARITH = r"\bv(?:add|mul|sub|div|fmadd\w*|fnmadd\w*|fmsub\w*|fnmsub\w*)"
 
 
-def kernel_code() -> dict:
-    """Per compiled function of the batch kernel: libm call sites and packed vs scalar double arithmetic.
+FUNCTIONS = ("derivatives", "static_rate_forces", "rk4_step", "steps_checked", "violation", "violations",
+             "block_window", "outputs", "_record")
 
-    Compiles a fresh, uncached copy (numba cannot show cached machine code);
-    takes ~20 s.  libm calls go through a register (movabs $sym, reg; call *reg), counted per call.
+
+def kernel_code() -> dict:
+    """Per compiled function of both batch kernels: libm calls and packed vs scalar double arithmetic.
+
+    Compiles fresh, uncached copies of the two prange kernels (numba cannot
+    show cached machine code; ~20 s each).  libm calls go through a register
+    (movabs $sym, reg; call *reg), counted per call.
     """
-    sig = run_window.signatures[0]
-    fresh = numba.njit(parallel=True, nogil=True)(run_window.py_func)
-    fresh.compile(sig)
-    asm = fresh.inspect_asm(sig)
+    from flexflight.server.ensemble.lanes_run import run_blocks
+
+    out = {}
+    for label, dispatcher in (("exact", run_window), ("vectorized", run_blocks)):
+        sig = dispatcher.signatures[0]
+        fresh = numba.njit(parallel=True, nogil=True)(dispatcher.py_func)
+        fresh.compile(sig)
+        out[label] = _code_counts(fresh.inspect_asm(sig))
+    return out
+
+
+def _code_counts(asm: str) -> dict:
     out = {}
     for body in re.split(r"\n(?=[_A-Za-z][\w.$]*:\n)", asm):
         label = body.split(":", 1)[0]
-        name = re.search(r"(eom\d+\w+?|flat\d+\w+?|rk4\d+\w+?|envelope\d+\w+?|kernel\d+\w+?|parfor_gufunc)B\d", label)
-        if not name:
+        name = re.search(r"\d(" + "|".join(FUNCTIONS) + r")B\d", label)
+        if not name or name.group(1) in out:
             continue
         calls: dict = {}
         loaded: dict = {}  # register -> symbol it holds (one load may serve several calls)
@@ -87,11 +100,9 @@ def kernel_code() -> dict:
                 sym = loaded.get(call.group(1)) if call.group(1) else call.group(2)
                 if sym in LIBM:
                     calls[sym] = calls.get(sym, 0) + 1
-        key = re.sub(r"^\w+?\d+", "", name.group(1)) if name.group(1) != "parfor_gufunc" else "prange body"
-        out[key] = {"libm_call_sites": calls,
-                    "packed_double_arith": len(re.findall(_ARITH + r"pd\s", body)),
-                    "scalar_double_arith": len(re.findall(_ARITH + r"sd\s", body)),
-                    "ymm_or_zmm_operands": len(re.findall(r"%[yz]mm\d+", body))}
+        out[name.group(1)] = {"libm_calls": calls,
+                              "packed_double_arith": len(re.findall(_ARITH + r"pd\s", body)),
+                              "scalar_double_arith": len(re.findall(_ARITH + r"sd\s", body))}
     return out
 
 
@@ -168,8 +179,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"per CPU second: {result['per_cpu_second']}")
         for key in ("ratio_all_cores_to_single", "ratio_one_core_to_single", "ratio_all_cores_to_one_core"):
             print(f"{key:40s} {result[key]:14.2f}")
-        for name, code in result.get("kernel_code", {}).items():
-            print(f"kernel code {name:22s} {code}")
+        for kernel, functions in result.get("kernel_code", {}).items():
+            for name, code in functions.items():
+                print(f"{kernel:10s} {name:20s} {code}")
     return 0
 
 
