@@ -29,7 +29,7 @@ from flexflight.server.core import state as S
 from flexflight.server.core.atmosphere import atmosphere, RHO0
 from flexflight.server.core.jit import _jit
 
-LANES = 8
+LANES = 32  # measured per CPU second on the B-1: 8 lanes 1.47 M, 16 1.60 M, 32 1.74 M, 64 1.70 M
 
 
 @register_pass(mutates_CFG=False, analysis_only=True)
