@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "pilot": ("flexflight.clients.pilot", "pilot station: joystick/keyboard to commands"),
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
+    "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
     "ensemble": ("flexflight.server.ensemble.ensemble_cmd", "run a study file's ensemble of members on all cores or Dask"),
     "sweep": ("flexflight.server.ensemble.sweep_cmd", "flexibility sweep: poles, Bode family and doublet responses vs stiffness"),

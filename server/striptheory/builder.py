@@ -40,7 +40,8 @@ import yaml
 from flexflight.server.core.atmosphere import G0, atmosphere
 from flexflight.server.striptheory import coefficients as C
 from flexflight.server.striptheory import massprops, quadrature
-from flexflight.server.striptheory.surfaces import Source, SourceError, load_source
+from flexflight.server.striptheory.source_model import Source
+from flexflight.server.striptheory.surfaces import SourceError, load_source
 from flexflight.server.vehicle.loader import FORMAT as VEHICLE_FORMAT
 from flexflight.server.vehicle.loader import VehicleError, load_vehicle
 
@@ -272,11 +273,20 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 def _display_path(path: Path) -> str:
-    """The source path relative to the repository (or its name): the header must not depend on the cwd."""
+    """The source path as the header records it, the same from any checkout or install and any cwd.
+
+    Relative to the folder holding the `vehicles/` tree it lives in (the
+    repository, or the installed package with its shipped data), else to the
+    repository, else its name.
+    """
+    p = path.resolve()
+    for folder in p.parents:
+        if folder.name == "vehicles":
+            return p.relative_to(folder.parent).as_posix()
     try:
-        return str(path.resolve().relative_to(REPO_ROOT))
+        return p.relative_to(REPO_ROOT).as_posix()
     except ValueError:
-        return path.name
+        return p.name
 
 
 def _header(source: Source, dp: DesignPoint, checks: massprops.ModeChecks, mass, reference) -> str:
