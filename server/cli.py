@@ -37,6 +37,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
     "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
+    "ensemble": ("flexflight.server.ensemble.ensemble_cmd", "run a study file's ensemble of members on all cores or Dask"),
+    "sweep": ("flexflight.server.ensemble.sweep_cmd", "flexibility sweep: poles, Bode family and doublet responses vs stiffness"),
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 

@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from flexflight.server.core import flat
+from flexflight.server.ensemble import bench as ensemble_bench
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
 from flexflight.server.vehicle.synthetic import with_modes
@@ -53,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     parser.add_argument("--compile", action=argparse.BooleanOptionalAction, default=True,
                         help="also time compilation in child processes (cold and cached numba cache)")
+    ensemble_bench.add_arguments(parser)  # --ensemble: the batch kernel instead
 
 
 def _median_rate(fn, count: int, repeat: int, clock=time.perf_counter) -> float:
@@ -174,6 +176,8 @@ def _print_table(f: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.ensemble:
+        return ensemble_bench.run(args)
     f = figures(args)
     if args.json:
         print(json.dumps(f))
