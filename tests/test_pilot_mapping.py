@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from flexflight.clients import pilot
-from flexflight.clients import pilot_mapping as PM
+from flexflight.clients.pilot import cli as pilot
+from flexflight.clients.pilot import mapping as PM
 
 TRIM = math.radians(-6.5)
 LIMITS = (math.radians(-25), math.radians(15))

@@ -11,8 +11,9 @@ import time
 
 import pytest
 
-from flexflight.clients import pilot
-from flexflight.clients import pilot_mapping as PM
+from flexflight.clients.pilot import cli as pilot  # noqa: F401
+from flexflight.clients.pilot.station import PilotStation
+from flexflight.clients.pilot import mapping as PM
 from tests.conftest import REPO
 
 pytestmark = pytest.mark.timeout(120)
@@ -26,7 +27,7 @@ def test_station_flies_server_with_injected_axes(server_process, tmp_path):
         first = c.subscribe_state().get(5.0)
         trim = first["controls"]["elevator_rad"]
         axes = [0.0, 0.5, -1.0]  # half pull, full throttle (lever forward)
-        station = pilot.PilotStation(c, PM.Mapping(), pilot_id="test-pilot", inject=axes)
+        station = PilotStation(c, PM.Mapping(), pilot_id="test-pilot", inject=axes)
         try:
             with srv.client() as watcher:  # another session sees the liveliness token
                 tokens = [str(r.ok.key_expr) for r in watcher.session.liveliness().get(srv.keys.pilot_any, timeout=2.0)

@@ -33,7 +33,7 @@ pytestmark = pytest.mark.timeout(90)
 
 N_ATTACK = 50  # commands per attack
 N_PILOT = 100  # pilot commands that must all arrive
-PILOT_PERIOD_S = 0.02  # the pilot station's rate (clients/pilot.py: 50 Hz)
+PILOT_PERIOD_S = 0.02  # the pilot station's rate (clients/pilot/: 50 Hz)
 NAME = "secplane"
 
 

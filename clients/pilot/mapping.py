@@ -13,11 +13,19 @@ means trim.  Throttle: most throttle levers report full power as -1, so the
 default maps -1 -> 1 and +1 -> 0 (``invert: true``); without inversion
 -1 -> 0 and +1 -> 1.
 
+Calibration (`flexflight pilot --calibrate` writes it): per axis the raw
+value at rest (`center`) and the raw travel ends (`min`, `max`); the raw value
+is rescaled so that centre -> 0 and each end -> +-1 before inversion,
+deadband and expo.  Trim: the hat's vertical direction (or two buttons) moves
+the hands-off elevator by `trim.step` per press.
+
 YAML mapping file (every key optional):
 
-    elevator: {axis: 1, invert: false, deadband: 0.05, expo: 0.3, authority: 10 deg}
+    elevator: {axis: 1, invert: false, deadband: 0.05, expo: 0.3, authority: 10 deg,
+               center: 0.0, min: -1.0, max: 1.0}
     throttle: {axis: 2, invert: true, deadband: 0.0, expo: 0.0}
     keyboard: {pitch_rate: 2.0, throttle_step: 0.05}
+    trim: {hat: 0, nose_up_button: null, nose_down_button: null, step: 0.25 deg}
 """
 
 from __future__ import annotations
@@ -59,12 +67,23 @@ class AxisMap:
     invert: bool = False
     deadband: float = 0.05
     expo: float = 0.0
+    center: float = 0.0  # calibration: raw value at rest
+    min: float = -1.0  # calibration: raw travel ends
+    max: float = 1.0
+
+    def normalize(self, raw: float) -> float:
+        """Raw axis value -> [-1, 1] from the calibration (centre -> 0, ends -> +-1)."""
+        if not math.isfinite(raw):
+            return 0.0
+        x = raw - self.center
+        span = (self.max - self.center) if x >= 0 else (self.center - self.min)
+        return clamp(x / span, -1.0, 1.0) if span > 0 else 0.0
 
     def shape(self, raw: float) -> float:
         """Raw axis value -> shaped value in [-1, 1]."""
         if not math.isfinite(raw):
             return 0.0
-        x = clamp(raw, -1.0, 1.0)
+        x = self.normalize(raw)
         x = -x if self.invert else x
         return expo(deadband(x, self.deadband), self.expo)
 
@@ -76,6 +95,10 @@ class Mapping:
     authority_rad: float = math.radians(10.0)  # elevator travel for full stick, from trim
     keyboard_pitch_rate: float = 2.0  # pitch command units per second while a key is held
     keyboard_throttle_step: float = 0.05
+    trim_hat: int = 0  # hat number whose vertical direction trims (up = nose down, as on most sticks)
+    trim_up_button: int | None = None  # nose-up trim button
+    trim_down_button: int | None = None
+    trim_step_rad: float = math.radians(0.25)
 
     def elevator_rad(self, pitch: float, trim_rad: float, limits: tuple[float, float]) -> float:
         """Pitch command in [-1, 1] (+ pull) -> elevator angle (+ trailing edge down)."""
@@ -95,6 +118,15 @@ class Mapping:
         return out
 
 
+    def readout(self, axes: list[float]) -> dict[str, tuple[float, float]]:
+        """Per control: (raw axis value, shaped value in [-1, 1]) for the display."""
+        out = {}
+        for name, a in (("elevator", self.elevator), ("throttle", self.throttle)):
+            if 0 <= a.axis < len(axes):
+                out[name] = (float(axes[a.axis]), a.shape(axes[a.axis]))
+        return out
+
+
 def _angle(value, where: str) -> float:
     if not isinstance(value, str):
         raise MappingError(f"{where}: needs an explicit angle unit ('10 deg'), got {value!r}")
@@ -106,10 +138,16 @@ def _angle(value, where: str) -> float:
 
 
 def _axis_map(d: dict, base: AxisMap, where: str) -> AxisMap:
-    unknown = set(d) - {"axis", "invert", "deadband", "expo", "authority"}
+    unknown = set(d) - {"axis", "invert", "deadband", "expo", "authority", "center", "min", "max"}
     if unknown:
         raise MappingError(f"{where}: unknown keys {sorted(unknown)}")
-    m = replace(base, **{k: d[k] for k in ("axis", "invert", "deadband", "expo") if k in d})
+    for k in ("center", "min", "max"):
+        if k in d and not (isinstance(d[k], (int, float)) and math.isfinite(d[k]) and -1.0 <= d[k] <= 1.0):
+            raise MappingError(f"{where}.{k}: a raw axis value in [-1, 1], got {d[k]!r}")
+    m = replace(base, **{k: (float(d[k]) if k in ("center", "min", "max") else d[k])
+                         for k in ("axis", "invert", "deadband", "expo", "center", "min", "max") if k in d})
+    if not m.min < m.center < m.max:
+        raise MappingError(f"{where}: calibration needs min < center < max, got {m.min}, {m.center}, {m.max}")
     if not isinstance(m.axis, int) or m.axis < 0:
         raise MappingError(f"{where}.axis: a joystick axis number >= 0, got {m.axis!r}")
     if not 0.0 <= float(m.deadband) < 1.0:
@@ -122,7 +160,9 @@ def _axis_map(d: dict, base: AxisMap, where: str) -> AxisMap:
 def parse(data: dict | None, base: Mapping | None = None, where: str = "mapping") -> Mapping:
     m = base or Mapping()
     data = data or {}
-    unknown = set(data) - {"elevator", "throttle", "keyboard"}
+    if not isinstance(data, dict):
+        raise MappingError(f"{where}: expected a mapping of sections, got {type(data).__name__}")
+    unknown = set(data) - {"elevator", "throttle", "keyboard", "trim"}
     if unknown:
         raise MappingError(f"{where}: unknown keys {sorted(unknown)}")
     elev = data.get("elevator") or {}
@@ -136,7 +176,39 @@ def parse(data: dict | None, base: Mapping | None = None, where: str = "mapping"
     if kb:
         m = replace(m, keyboard_pitch_rate=float(kb.get("pitch_rate", m.keyboard_pitch_rate)),
                     keyboard_throttle_step=float(kb.get("throttle_step", m.keyboard_throttle_step)))
+    tr = data.get("trim") or {}
+    if tr:
+        unknown = set(tr) - {"hat", "nose_up_button", "nose_down_button", "step"}
+        if unknown:
+            raise MappingError(f"{where}.trim: unknown keys {sorted(unknown)}")
+        for k in ("hat", "nose_up_button", "nose_down_button"):
+            if tr.get(k) is not None and (not isinstance(tr[k], int) or tr[k] < 0):
+                raise MappingError(f"{where}.trim.{k}: a number >= 0 (or null), got {tr[k]!r}")
+        m = replace(m, trim_hat=tr.get("hat", m.trim_hat),
+                    trim_up_button=tr.get("nose_up_button", m.trim_up_button),
+                    trim_down_button=tr.get("nose_down_button", m.trim_down_button),
+                    trim_step_rad=_angle(tr["step"], f"{where}.trim.step") if "step" in tr else m.trim_step_rad)
     return m
+
+
+def to_dict(m: Mapping) -> dict:
+    """The mapping as YAML-ready data (what `load` reads back to the same Mapping)."""
+    def axis(a: AxisMap, authority: bool) -> dict:
+        d = {"axis": a.axis, "invert": a.invert, "deadband": a.deadband, "expo": a.expo,
+             "center": round(a.center, 6), "min": round(a.min, 6), "max": round(a.max, 6)}
+        if authority:
+            d["authority"] = f"{math.degrees(m.authority_rad):.6g} deg"
+        return d
+
+    return {"elevator": axis(m.elevator, True), "throttle": axis(m.throttle, False),
+            "keyboard": {"pitch_rate": m.keyboard_pitch_rate, "throttle_step": m.keyboard_throttle_step},
+            "trim": {"hat": m.trim_hat, "nose_up_button": m.trim_up_button, "nose_down_button": m.trim_down_button,
+                     "step": f"{math.degrees(m.trim_step_rad):.6g} deg"}}
+
+
+def save(m: Mapping, path: str | Path) -> None:
+    Path(path).write_text("# flexflight pilot mapping (written by --calibrate)\n"
+                          + yaml.safe_dump(to_dict(m), sort_keys=False))
 
 
 def load(path: str | Path, base: Mapping | None = None) -> Mapping:
