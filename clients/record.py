@@ -48,7 +48,7 @@ import orjson
 os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd::file_sink=error")
 os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
 
-from flexflight.clients import rerun_log  # noqa: E402 - after RUST_LOG
+from flexflight.clients import record_web, rerun_log  # noqa: E402 - after RUST_LOG
 from flexflight.clients.connection import add_connection_arguments  # noqa: E402
 
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
@@ -69,6 +69,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="write only the write-ahead file, no archive with footer (--repair adds one later)")
     out.add_argument("--repair", metavar="KILLED.rrd",
                      help="rewrite a killed recording (no footer) as a complete file at --out, then exit")
+    record_web.add_arguments(parser)
     what = parser.add_argument_group("what to record")
     what.add_argument("--vehicle", metavar="FILE", help="vehicle YAML for the 3D outline (default: from the server)")
     what.add_argument("--exaggerate", type=float, default=5.0,
@@ -252,7 +253,11 @@ class _Outputs:
             sinks.append(rr.GrpcSink(DEFAULT_VIEWER_URL))
         elif args.viewer_url:
             sinks.append(rr.GrpcSink(args.viewer_url))
+        web = record_web.sink(args)
+        if web is not None:
+            sinks.append(web)
         self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        self.web_url = record_web.start_viewer(args) if web is not None else None
         if args.out and not args.no_footer:
             try:
                 self.archive_file = _ArchiveFile(args.out)
@@ -285,7 +290,7 @@ class _Outputs:
 
 def _close_timeout(args) -> float:
     """How long the final flush waits for the sinks: the file's durability matters, a viewer must not stall us."""
-    viewer = bool(args.spawn or args.viewer_url)
+    viewer = bool(args.spawn or args.viewer_url or args.serve_web)
     if args.out:
         return 1.0 if viewer else 10.0
     return 0.5
@@ -316,8 +321,11 @@ def run(args) -> int:
         how = rerun_log.repair(args.repair, args.out)
         print(f"repaired {args.repair} -> {args.out} ({how}); footer written")
         return 0
-    if not (args.out or args.spawn or args.viewer_url):
-        print("flexflight record: give --out FILE.rrd, --spawn or --viewer-url", file=sys.stderr)
+    if not (args.out or args.spawn or args.viewer_url or args.serve_web):
+        print("flexflight record: give --out FILE.rrd, --spawn, --viewer-url or --serve-web", file=sys.stderr)
+        return 2
+    if record_web.check(args):
+        print(f"flexflight record: {record_web.check(args)}", file=sys.stderr)
         return 2
 
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
@@ -359,6 +367,9 @@ def _record(args, client, info, say) -> int:
     streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
                for kind, key in (("diag", keys.diag), ("event", keys.event))]
     stop = _Stop()
+    if outputs.web_url:
+        print(f"flexflight record: web viewer {outputs.web_url} (gRPC {record_web.grpc_url(args)}, buffer "
+              f"{args.server_memory_limit})", flush=True)
     say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
         f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 10 Hz"
         + (f"; elastic outline x{args.exaggerate:g}" if has_shapes else "; outline drawn rigid (no mode shapes)"
