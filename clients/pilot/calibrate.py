@@ -41,8 +41,10 @@ class Calibrator:
             return base, f"axis {i}: not moved (travel < {MIN_TRAVEL}), calibration kept"
         centre = sum(self.rest[i]) / len(self.rest[i])
         lo, hi = self.lo[i], self.hi[i]
-        if not lo < centre < hi:  # a throttle lever rests at an end: centre is the middle of the travel
+        margin = 0.05 * (hi - lo)
+        if not lo + margin < centre < hi - margin:  # a lever resting at an end: centre is the middle of the travel
             centre = 0.5 * (lo + hi)
+        centre, lo, hi = (round(float(x), 6) for x in (centre, lo, hi))  # as the file keeps them
         return (replace(base, center=centre, min=lo, max=hi),
                 f"axis {i}: travel {lo:+.3f} .. {hi:+.3f}, centre {centre:+.3f}")
 

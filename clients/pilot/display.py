@@ -278,7 +278,7 @@ class PFD:
         top = self.adi.bottom + 75
         lo, hi = v.get("elevator_limits_deg", (-25.0, 15.0))
         self._hgauge(pygame.Rect(self.adi.left, top, 330, 26), lo, hi, v.get("elevator_deg", 0.0),
-                     v.get("elevator_cmd_deg"), "elevator (° TE down):  triangle cmd, green applied, cyan trim",
+                     v.get("elevator_cmd_deg"), "elevator [° TE down]",
                      f"cmd {v.get('elevator_cmd_deg', 0):+6.2f}   applied {v.get('elevator_deg', 0):+6.2f}   "
                      f"trim {v.get('trim_deg', 0):+6.2f}", v.get("trim_deg"))
         self._hgauge(pygame.Rect(self.adi.left + 380, top, 260, 26), 0.0, 1.0, v.get("throttle", 0.0),
