@@ -92,6 +92,7 @@ class PilotStation:
         self.latest: dict | None = None
         self.commands_sent = 0
         self.frames = 0
+        self.run_wall_s = 0.0
         self.frame_ms = 0.0
         self.last_cmd: dict[str, float] = {}
         self.quit = False
@@ -265,6 +266,7 @@ class PilotStation:
         finally:
             self.stop_event.set()
             cmd_thread.join(2.0)
+            self.run_wall_s = time.monotonic() - start
 
     def run_lockstep(self, stop=lambda: False, draw_every: int = 5) -> None:
         """Step the paused server one command period per command; draw every draw_every periods."""
