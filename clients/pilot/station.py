@@ -335,7 +335,7 @@ class PilotStation:
             "elevator_deg": c.get("elevator_rad", 0.0) * DEG, "elevator_limits_deg": (lo * DEG, hi * DEG),
             "trim_deg": self.trim_elevator * DEG, "throttle_cmd": self.last_cmd.get("throttle", 0.0),
             "throttle": c.get("throttle", 0.0), "eta": [e - e0 for e, e0 in zip(eta, eta0)],
-            "link": {"ok": age is not None and age < 200, "age_ms": age, "state_hz": self.health.state_rate_hz(),
+            "link": {"ok": age is not None and age < (1500 if s.get("status") == "paused" else 200), "age_ms": age, "state_hz": self.health.state_rate_hz(),
                      "cmd_hz": self.health.cmd_rate_hz(),
                      "echo_ms": self.health.echo_ms if self.health.echo_ms is not None else float("nan"),
                      "frame_ms": self.frame_ms, "fps": 1e3 / max(self.frame_ms, 1e-3)},
