@@ -36,6 +36,7 @@ import sys
 import time
 
 from flexflight.clients.connection import add_connection_arguments
+from flexflight.server.cliopts import quantity
 
 FG_NET_FDM_VERSION = 24
 # FGNetFDM v24: version, pad | lon lat alt (double) | agl phi theta psi alpha beta | phidot thetadot psidot vcas
@@ -140,7 +141,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--ref", default=",".join(f"{x:g}" for x in DEFAULT_REF), metavar="LAT,LON[,ELEV_M]",
                    help="geodetic point of the server's north/east origin (default Edwards AFB, KEDW)")
     g.add_argument("--rate", type=float, default=60.0, metavar="HZ", help="packets per second (default 60)")
-    g.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    g.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="stop after this much time")
 
 
 def run(args) -> int:

@@ -32,6 +32,7 @@ from flexflight.clients.connection import add_connection_arguments
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot import pilot_model as PMOD
 from flexflight.clients.pilot import tasks as T
+from flexflight.server.cliopts import quantity
 
 DEG = 180.0 / math.pi
 
@@ -57,13 +58,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t = parser.add_argument_group("task")
     t.add_argument("--task", choices=T.TASKS, help="fly a pitch task and score it")
     t.add_argument("--seed", type=int, default=1, help="task seed: sine phases, step sequence, remnant (default 1)")
-    t.add_argument("--task-duration", type=float, default=65.0, metavar="S",
-                   help="pitch-tracking length incl. 5 s fade-in (default %(default)s)")
+    t.add_argument("--task-duration", type=quantity("time", "s"), default=65.0, metavar="VALUE[s]",
+                   help="pitch-tracking length incl. 5 s fade-in (default 65 s)")
     t.add_argument("--amplitude", type=float, default=1.5, metavar="DEG", help="tracking target RMS (default 1.5 deg)")
     t.add_argument("--desired", type=float, default=1.0, metavar="DEG", help="desired band +- (default 1 deg)")
     t.add_argument("--adequate", type=float, default=2.0, metavar="DEG", help="adequate band +- (default 2 deg)")
     t.add_argument("--steps", metavar="DEG,...", help="pitch-capture targets from trim (default: 6 from the seed)")
-    t.add_argument("--hold", type=float, default=8.0, metavar="S", help="pitch-capture hold per step (default 8)")
+    t.add_argument("--hold", type=quantity("time", "s"), default=8.0, metavar="VALUE[s]",
+                   help="pitch-capture hold per step (default 8 s)")
     t.add_argument("--pilot-model", choices=PMOD.MODELS, help="a pilot model flies the task instead of a person")
     t.add_argument("--pilot-param", metavar="NAME=V,...",
                    help="override pilot-model parameters: gain (stick/deg), delay_s, lead_s, lag_s, remnant, "
@@ -86,7 +88,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="zenoh lease this station announces: a hung station or a lost link puts the server in "
                         "fallback after at most this long (default %(default)s; zenoh's own is 10000; a "
                         "--zenoh-config lease wins)")
-    s.add_argument("--duration", type=float, metavar="S", help="quit after S seconds")
+    s.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="quit after this much time")
     s.add_argument("--headless", action="store_true", help="no window (same as SDL_VIDEODRIVER=dummy)")
     s.add_argument("--screenshot", metavar="PNG", help="save the display to PNG when quitting")
     s.add_argument("--slow-frame-ms", type=float, default=0.0, help=argparse.SUPPRESS)  # tests: slow drawing
