@@ -36,6 +36,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fgfs": ("flexflight.clients.fgfs", "FlightGear out-the-window view: native-fdm packets from the state stream"),
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
+    "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }

@@ -41,7 +41,11 @@ CONTROL_RESUME = "resume"
 CONTROL_RESET = "reset"
 CONTROL_TRIM = "trim"
 CONTROL_STEP = "step"
-CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+CONTROL_AUTHORITY = "authority"  # take / give back command authority (server/authority.py)
+CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_AUTHORITY)
+# The control requests that change the flight: only the authority holder's are served while someone holds it.
+FLIGHT_CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+SRC = "src"  # the commander id a command or control request carries (command authority)
 
 # The keys under P every server declares (besides ctl/<control> and pilot/<id>).
 MESSAGE_KEYS = ("state", "cmd", "diag", "event", "info", "alive")
@@ -96,6 +100,10 @@ class Keys:
             raise ValueError(f"unknown control {control!r}; known: {', '.join(CONTROLS)}")
         return self.key("ctl", control)
 
+    def commander(self, commander_id: str) -> str:
+        """Liveliness key of a script or instructor station (command authority: its loss is noticed)."""
+        return self.key("commander", check_key_chunks(commander_id, "commander id"))
+
     def pilot(self, pilot_id: str) -> str:
         """Liveliness key of one pilot station (the lost-pilot fallback)."""
         return self.key("pilot", check_key_chunks(pilot_id, "pilot id"))
@@ -108,6 +116,13 @@ class Keys:
     def pilot_id(self, key: str) -> str:
         """The id in a pilot liveliness key P/pilot/<id>."""
         return key[len(self.key("pilot")) + 1:]
+
+    commander_any = property(lambda self: self.key("commander", "*"))
+    commander_all = property(lambda self: self.key("commander", "**"))
+
+    def commander_id(self, key: str) -> str:
+        """The id in a commander liveliness key P/commander/<id>."""
+        return key[len(self.key("commander")) + 1:]
 
     def as_dict(self) -> dict[str, str]:
         keys = {k: getattr(self, k) for k in MESSAGE_KEYS}
@@ -135,6 +150,7 @@ STATE_ENVELOPE_FIELDS = (
     ("status", "", f"one of {', '.join(STATUSES)}"),
     ("cmd_id", "1", "id of the last applied command, or null"),
     ("wall_time", "s", "server wall clock (Unix time) when the state was published"),
+    ("authority", "", "command authority holder {src, role}, or null (nobody: every command applies)"),
 )
 
 # Physics fields every state message carries (the snapshot may add more).
@@ -157,9 +173,13 @@ REQUIRED_SENSORS = ("q_cockpit_radps",)
 
 
 def state_message(seq: int, status: str, cmd_id: int | None, wall_time_s: float,
-                  snapshot: dict[str, Any]) -> dict[str, Any]:
-    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`)."""
-    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id, "wall_time": wall_time_s}
+                  snapshot: dict[str, Any], authority: dict[str, str] | None = None) -> dict[str, Any]:
+    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`).
+
+    authority: the command authority holder {"src", "role"}, or None (nobody).
+    """
+    msg = {"v": PROTOCOL_VERSION, "seq": seq, "status": status, "cmd_id": cmd_id, "wall_time": wall_time_s,
+           "authority": authority}
     msg.update(snapshot)
     return msg
 
@@ -187,8 +207,10 @@ EVENT_ERROR = "error"
 EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
 EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
 EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
+EVENT_AUTHORITY = "authority"  # command authority changed hands (`holder`, `previous`)
 EVENTS = (EVENT_STARTED, EVENT_STOPPED, EVENT_PAUSED, EVENT_RESUMED, EVENT_RESET, EVENT_TRIMMED, EVENT_DIVERGED,
-          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED)
+          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED,
+          EVENT_AUTHORITY)
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:
@@ -318,6 +340,7 @@ REJECT_WRONG_TYPE = "wrong_type"
 REJECT_OUT_OF_RANGE = "out_of_range"
 REJECT_BAD_ID = "bad_id"
 REJECT_STALE_ID = "stale_id"
+REJECT_NO_AUTHORITY = "no_authority"  # valid, but someone else holds command authority
 REJECT_REASONS = (
     REJECT_EMPTY,
     REJECT_TOO_LARGE,
@@ -334,7 +357,9 @@ REJECT_REASONS = (
     REJECT_OUT_OF_RANGE,
     REJECT_BAD_ID,
     REJECT_STALE_ID,
+    REJECT_NO_AUTHORITY,
 )
+MALFORMED_REASONS = REJECT_REASONS[:-1]  # all but no_authority: what is wrong with the message itself
 
 
 @dataclass(frozen=True)
@@ -362,12 +387,14 @@ class Command:
 
     values: dict[str, float]
     id: int | None = None
+    src: str | None = None  # the sender's commander id, if it gave one
 
 
 @dataclass(frozen=True)
 class Rejection:
     reason: str  # one of REJECT_REASONS
     detail: str
+    src: str | None = None  # the sender's commander id, when it gave one (told in the cmd_rejected event)
 
 
 class _Reject(Exception):
@@ -447,9 +474,9 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
     if not payload:
         return Rejection(REJECT_EMPTY, "empty payload")
     obj = parse_guarded(payload)
-    unknown = sorted(k for k in obj if k != CMD_ID and k not in spec.ranges)
+    unknown = sorted(k for k in obj if k not in (CMD_ID, SRC) and k not in spec.ranges)
     if unknown:
-        known = ", ".join([CMD_ID, *spec.ranges])
+        known = ", ".join([CMD_ID, SRC, *spec.ranges])
         return Rejection(REJECT_UNKNOWN_FIELD, f"unknown field {unknown[0][:40]!r}; known: {known}")
 
     cmd_id = obj.get(CMD_ID)
@@ -461,6 +488,10 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
         if last_id is not None and cmd_id <= last_id:
             return Rejection(REJECT_STALE_ID, f"id {cmd_id} not above last accepted id {last_id}")
 
+    src = obj.get(SRC)
+    if SRC in obj and not _is_commander_id(src):
+        return Rejection(REJECT_WRONG_TYPE, f"src must be a commander id (1-{MAX_SRC_LEN} characters of letters, "
+                                            f"digits, '_', '.', '-'), got {str(src)[:40]!r}")
     values: dict[str, float] = {}
     for wire, (lo, hi) in spec.ranges.items():
         if wire not in obj:
@@ -474,14 +505,23 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
         values[wire] = value
     if not values:
         return Rejection(REJECT_MISSING_FIELDS, f"no control field; expected one of {', '.join(spec.ranges)}")
-    return Command(values=values, id=cmd_id)
+    return Command(values=values, id=cmd_id, src=src)
 
 
-def command_payload(values: dict[str, float], cmd_id: int | None = None) -> bytes:
+MAX_SRC_LEN = 128
+
+
+def _is_commander_id(src: Any) -> bool:
+    return isinstance(src, str) and 0 < len(src) <= MAX_SRC_LEN and _CHUNK.match(src) is not None
+
+
+def command_payload(values: dict[str, float], cmd_id: int | None = None, src: str | None = None) -> bytes:
     """Client side: the JSON payload of a command."""
     msg: dict[str, Any] = {}
     if cmd_id is not None:
         msg[CMD_ID] = int(cmd_id)
+    if src is not None:
+        msg[SRC] = src
     msg.update({k: float(v) for k, v in values.items()})
     return encode(msg)
 
@@ -491,15 +531,34 @@ MAX_LOCKSTEP_STEPS = 1_000_000  # per `ctl/step` query
 
 
 def parse_step_request(payload: bytes | None) -> int:
-    """`ctl/step` payload {"n": int} (default 1) -> n; raises ValueError."""
+    """`ctl/step` payload {"n": int, "cmd": {...}} (n default 1) -> n; raises ValueError."""
     obj = _parse_control_payload(payload)
     n = obj.get("n", 1)
     if type(n) is not int or not 1 <= n <= MAX_LOCKSTEP_STEPS:
         raise ValueError(f"n must be an integer in [1, {MAX_LOCKSTEP_STEPS}], got {str(n)[:40]}")
-    unknown = set(obj) - {"n"}
+    unknown = set(obj) - {"n", STEP_CMD}
     if unknown:
-        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n")
+        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n, {STEP_CMD}")
     return n
+
+
+STEP_CMD = "cmd"  # a command riding on ctl/step: applied before the first of its steps, atomically
+
+
+def step_command(payload: bytes | None) -> bytes | None:
+    """The command a `ctl/step` request carries, as a P/cmd payload (to validate like any command), or None.
+
+    Its `src` is the request's unless it names its own.
+    """
+    obj = _parse_control_payload(payload, keep_src=True)
+    cmd = obj.get(STEP_CMD)
+    if cmd is None:
+        return None
+    if not isinstance(cmd, dict):
+        raise ValueError(f"{STEP_CMD} must be a command object like P/cmd's, got {type(cmd).__name__}")
+    if SRC in obj and SRC not in cmd:
+        cmd = {**cmd, SRC: obj[SRC]}
+    return encode(cmd)
 
 
 def parse_empty_request(payload: bytes | None, control: str) -> None:
@@ -524,11 +583,30 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
     return out[0], out[1]
 
 
-def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
-    """A ctl/* request body (empty means {}); ValueError says what is wrong."""
+def _parse_control_payload(payload: bytes | None, keep_src: bool = False) -> dict[str, Any]:
+    """A ctl/* request body (empty means {}); ValueError says what is wrong.
+
+    Every request may say who sends it (`src`, command authority): checked
+    here, and left out for the parsers of the request's own fields unless keep_src.
+    """
     if not payload:
         return {}
     try:
-        return parse_guarded(payload)
+        obj = parse_guarded(payload)
     except _Reject as r:
         raise ValueError(f"request is not a flat JSON object ({r.rejection.reason}): {r.rejection.detail}") from None
+    if SRC in obj and not _is_commander_id(obj[SRC]):
+        raise ValueError(f"src must be a commander id (letters, digits, '_', '.', '-'), got {str(obj[SRC])[:40]!r}")
+    if not keep_src:
+        obj.pop(SRC, None)
+    return obj
+
+
+def control_src(payload: bytes | None) -> str | None:
+    """The commander id a control request carries (`src`), or None; raises ValueError if malformed."""
+    return _parse_control_payload(payload, keep_src=True).get(SRC)
+
+
+def parse_authority_request(payload: bytes | None) -> dict[str, Any]:
+    """`ctl/authority` payload {"action": .., "src": .., "role": ..} as a dict (checked by server.authority)."""
+    return _parse_control_payload(payload, keep_src=True)

@@ -23,7 +23,6 @@ import json
 import math
 import os
 import re
-import signal
 import socket
 import sys
 import time
@@ -160,68 +159,61 @@ def run(args) -> int:
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    try:
-        mapping = mapping_from_args(args)
-        inject = parse_inject(args.inject)
-        size = parse_size(args.size)
-        task = make_task(args)
-        params = PMOD.parse_overrides(args.pilot_param) if args.pilot_model else None
+    from flexflight.clients.runner import UsageError, guard, output_path, run_client
+
+    plan = {}
+
+    def before() -> None:
+        try:
+            plan["mapping"], plan["inject"] = mapping_from_args(args), parse_inject(args.inject)
+            plan["size"], plan["task"] = parse_size(args.size), make_task(args)
+            plan["params"] = PMOD.parse_overrides(args.pilot_param) if args.pilot_model else None
+        except (PM.MappingError, T.TaskError, PMOD.PilotModelError) as e:
+            raise UsageError(e) from None
         if args.clock == "lockstep" and not args.pilot_model:
-            raise ValueError("--clock lockstep steps the server per command: only with --pilot-model")
-        if args.pilot_model and not task:
-            raise ValueError("--pilot-model flies a task: give --task")
-    except (PM.MappingError, T.TaskError, PMOD.PilotModelError, ValueError) as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 2
-    if args.bench_display:
-        from flexflight.clients.pilot.bench import bench_display
+            raise UsageError("--clock lockstep steps the server per command: only with --pilot-model")
+        if args.pilot_model and not args.task:
+            raise UsageError("--pilot-model flies a task: give --task")
+        for path, what in ((args.screenshot, "screenshot"), (args.result, "result")):
+            if path:
+                output_path(path, what)
 
-        print(bench_display(args.bench_display, size, args.screenshot))
-        return 0
-    if args.calibrate:
-        from flexflight.clients.pilot.calibrate import calibrate
+    if args.bench_display or args.calibrate:  # no server
+        def local() -> int:
+            before()
+            if args.bench_display:
+                from flexflight.clients.pilot.bench import bench_display
 
-        return calibrate(mapping, args.mapping or "pilot_mapping.yaml", args.joystick)
-    from flexflight.clients.client import ClientError
-    from flexflight.clients.connection import client_from_args
+                print(bench_display(args.bench_display, plan["size"], args.screenshot))
+                return 0
+            from flexflight.clients.pilot.calibrate import calibrate
 
-    try:
-        client = client_from_args(args)
-    except ClientError as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 1
-    stop = {"sig": None}
+            return calibrate(plan["mapping"], args.mapping or "pilot_mapping.yaml", args.joystick)
 
-    def on_signal(signum, frame):
-        stop["sig"] = signal.Signals(signum).name
+        return guard("pilot", local)
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    station = None
-    try:
-        station = _make_station(args, client, mapping, inject, size, task, params)
-        print(f"flexflight pilot: flying {client.keys.base} with {station.source}, {args.rate:g} Hz commands, "
-              f"token {client.keys.pilot(station.pilot_id)}", flush=True)
-        if task is None:
-            station.run(args.duration, stop=lambda: stop["sig"] is not None)
-        else:
-            code = _fly_task(args, client, station, stop)
-            if code:
-                return code
-        if args.screenshot:
-            station.screenshot(args.screenshot)
-        how = stop["sig"] or ("quit" if station.quit else "task done" if task else "duration")
-        print(f"flexflight pilot: stopped ({how}), {station.commands_sent} commands sent, last echo "
-              f"{station.health.echo_ms if station.health.echo_ms is not None else float('nan'):.1f} ms", flush=True)
-        return 0
-    except (ClientError, TimeoutError) as e:
-        print(f"flexflight pilot: {e}", file=sys.stderr)
-        return 1
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        if station is not None:
+    def body(client, stop) -> int:
+        station = _make_station(args, client, plan["mapping"], plan["inject"], plan["size"], plan["task"],
+                                plan["params"])
+        try:
+            print(f"flexflight pilot: flying {client.keys.base} with {station.source}, {args.rate:g} Hz commands, "
+                  f"token {client.keys.pilot(station.pilot_id)}", flush=True)
+            if plan["task"] is None:
+                station.run(args.duration, stop=lambda: bool(stop))
+            else:
+                code = _fly_task(args, client, station, stop)
+                if code:
+                    return code
+            if args.screenshot:
+                station.screenshot(args.screenshot)
+            why = stop.reason or ("quit" if station.quit else "task done" if plan["task"] else "duration")
+            print(f"flexflight pilot: stopped ({why}), {station.commands_sent} commands sent, last echo "
+                  f"{station.health.echo_ms if station.health.echo_ms is not None else float('nan'):.1f} ms", flush=True)
+            return 0
+        finally:
             station.close()
-        client.close()
+
+    return run_client("pilot", args, body, before=before)
 
 
 def _make_station(args, client, mapping, inject, size, task, params):
@@ -246,6 +238,8 @@ def _make_station(args, client, mapping, inject, size, task, params):
 
 
 def _fly_task(args, client, station, stop) -> int:
+    from flexflight.clients.runner import EXIT_STOPPED
+
     tr = station.task_run
     first = station.states.wait_latest(client.timeout_s)
     was_running = first["status"] in ("running", "fallback")
@@ -255,9 +249,10 @@ def _fly_task(args, client, station, stop) -> int:
     start = client.reset()["state"] if not args.no_reset else station.states.wait_latest(client.timeout_s)
     if start.get("status") == "diverged":
         print("flexflight pilot: server is diverged: reset it (or drop --no-reset)", file=sys.stderr)
-        return 3
+        return EXIT_STOPPED
     station.latest = start
     station.set_trim_from(start)
+    station.take_authority(wait=True)  # the task needs the airplane (no-op on servers without authority)
     tr.start(start)
     publish_event(client, "task_started", f"pilot task {tr.task.name} started (seed {tr.task.seed}, {tr.pilot})",
                   start, task=tr.task.describe())
@@ -265,24 +260,24 @@ def _fly_task(args, client, station, stop) -> int:
           f"{args.clock}", flush=True)
     try:
         if lockstep:
-            station.run_lockstep(stop=lambda: stop["sig"] is not None)
+            station.run_lockstep(stop=lambda: bool(stop))
         else:
-            station.run(args.duration, stop=lambda: stop["sig"] is not None)
+            station.run(args.duration, stop=lambda: bool(stop))
     finally:
         client.send_command(elevator_rad=station.trim_elevator, throttle=station.throttle)
         if lockstep and was_running:
             client.resume()
     if not tr.done_flying():
-        tr.abort(stop["sig"] or "quit")
+        tr.abort(stop.reason or "quit")
     try:
         result = tr.score()
     except ValueError as e:
         print(f"flexflight pilot: no score: {e}", file=sys.stderr)
-        return 3
+        return EXIT_STOPPED
     if args.rating is not None:
         tr.rate(args.rating)
     elif tr.want_rating:
-        while not tr.rated() and stop["sig"] is None and not station.quit:
+        while not tr.rated() and not stop and not station.quit:
             station.frame()
             time.sleep(1.0 / 30)
     if args.result:

@@ -298,6 +298,10 @@ class PFD:
                      f"adequate ±{task.get('adequate_deg', 0):g}° {100 * task.get('adequate_fraction', 0):3.0f}%"]
             for i, line in enumerate(lines):
                 self.text(line, 22, WHITE, (x, y + 28 + 24 * i))
+        auth = v.get("authority")
+        if auth:
+            colour = {"ok": GREEN, "alarm": RED}.get(auth[1], GREY)
+            self.text(auth[0], 30 if auth[1] == "alarm" else 22, colour, (self.adi.left, self.h - 66))
         if v.get("message"):
             self.text(v["message"], 24, AMBER, (self.adi.left, self.h - 34))
 

@@ -10,64 +10,20 @@ scores are exactly reproducible for a seed.
 
 from __future__ import annotations
 
-import collections
 import math
 import os
 import threading
 import time
 
 from flexflight.clients.pilot import mapping as PM
+from flexflight.clients.pilot.link import LinkHealth
 from flexflight.clients.pilot.task_run import TaskRun
 
 DEG = 180.0 / math.pi
 G0 = 9.80665
+TAKE_FRACTION = 0.15  # stick travel (of the mapping's full authority) that takes command authority
 MS_TO_KT = 1.0 / 0.514444
 M_TO_FT = 1.0 / 0.3048
-
-
-class LinkHealth:
-    """State age and rate, command echo latency and rate."""
-
-    def __init__(self):
-        self.arrivals: collections.deque = collections.deque(maxlen=2000)
-        self.cmd_times: collections.deque = collections.deque(maxlen=500)
-        self.sent: dict[int, float] = {}
-        self.echo_ms: float | None = None
-        self.last_state_wall: float | None = None
-        self._lock = threading.Lock()
-
-    def on_state(self, state: dict) -> None:
-        now = time.monotonic()
-        self.arrivals.append(now)
-        self.last_state_wall = now
-        with self._lock:
-            sent = self.sent.pop(state.get("cmd_id"), None) if state.get("cmd_id") is not None else None
-            if sent is not None:
-                self.echo_ms = 1e3 * (now - sent)
-                for k in [k for k in self.sent if k < state["cmd_id"]]:
-                    del self.sent[k]
-
-    def on_sent(self, cmd_id: int) -> None:
-        now = time.monotonic()
-        self.cmd_times.append(now)
-        with self._lock:
-            self.sent[cmd_id] = now
-            if len(self.sent) > 500:
-                self.sent.pop(next(iter(self.sent)))
-
-    @staticmethod
-    def _rate(times) -> float:
-        now = time.monotonic()
-        return float(sum(1 for t in list(times) if now - t <= 1.0))
-
-    def state_rate_hz(self) -> float:
-        return self._rate(self.arrivals)
-
-    def cmd_rate_hz(self) -> float:
-        return self._rate(self.cmd_times)
-
-    def age_ms(self) -> float | None:
-        return None if self.last_state_wall is None else 1e3 * (time.monotonic() - self.last_state_wall)
 
 
 class PilotStation:
@@ -126,9 +82,20 @@ class PilotStation:
         self.latest = first
         self.trim_elevator = float(first["controls"]["elevator_rad"])  # hands-off = the trim we found
         self.throttle = float(first["controls"]["throttle"])
-        self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
         self.pilot_id = pilot_id
         self._cmd_lock = threading.Lock()
+        # Command authority (servers that have it): commands carry our id; the stick past TAKE_FRACTION of its
+        # travel (or a task's start) takes authority when nobody above a pilot station holds it.
+        self.authority_supported = "authority" in self.info
+        self.token = None
+        if self.authority_supported:
+            client.become_commander(pilot_id, token_key=client.keys.pilot(pilot_id))  # holds P/pilot/<id>
+        else:
+            self.token = client.session.liveliness().declare_token(client.keys.pilot(pilot_id))
+        self._last_take = -math.inf
+        self._taking = threading.Event()
+        self._shown_holder: dict | None = None
+        self.authority_note = ""
 
     def _on_state(self, state: dict) -> None:  # zenoh thread: keep it short
         self.latest = state
@@ -215,15 +182,73 @@ class PilotStation:
             cmd["throttle"] = PM.clamp(0.5 * (self.mapping.throttle.shape(axes[self.mapping.throttle.axis]) + 1.0), 0, 1)
         return cmd, pitch
 
-    def send_tick(self, dt: float, state: dict | None) -> None:
+    # -------------------------------------------------------- command authority
+    def holder(self) -> dict | None:
+        return (self.latest or {}).get("authority")
+
+    def take_authority(self, wait: bool = False) -> None:
+        """Ask for authority (a query: off the command thread unless wait, at most one at a time)."""
+        if not self.authority_supported or self._taking.is_set():
+            return
+        self._taking.set()
+        self._last_take = time.monotonic()
+
+        def ask():
+            try:
+                self.authority_note = self.client.authority("take", role="pilot", timeout_s=0.5).get("message", "")
+            except Exception as e:  # noqa: BLE001 - refused (someone above holds it) or no reply: shown, not fatal
+                self.authority_note = str(e)[:90]
+            finally:
+                self._taking.clear()
+
+        if wait:
+            ask()
+        else:
+            threading.Thread(target=ask, name="pilot-authority", daemon=True).start()
+
+    def _maybe_take(self, cmd: dict[str, float]) -> None:
+        """Stick moved past the threshold and we do not hold authority: take it (at most once a second)."""
+        if not self.authority_supported:
+            return
+        moved = abs(cmd.get("elevator_rad", self.trim_elevator) - self.trim_elevator)
+        holder = self.holder()
+        if moved < TAKE_FRACTION * self.mapping.authority_rad or (holder and holder.get("src") == self.pilot_id):
+            return
+        if time.monotonic() - self._last_take >= 1.0:
+            self.take_authority()
+
+    def authority_line(self) -> tuple[str, str]:
+        """(text, level) with level ok / info / alarm."""
+        if not self.authority_supported:
+            return "authority: not supported by this server", "info"
+        h = self.holder()
+        if h is None:
+            return "authority: nobody holds it (commands applied; move the stick to take it)", "info"
+        if h.get("src") == self.pilot_id:
+            return "authority: YOU fly the airplane", "ok"
+        return f"authority: {h.get('role')} {h.get('src')} flies - your commands are NOT applied", "alarm"
+
+    def _prepare(self, dt: float, state: dict | None) -> tuple[dict[str, float], float]:
         cmd, pitch = self.command(dt, state)
-        with self._cmd_lock:
-            cmd_id = self.client.send_command(**cmd)
+        self._maybe_take(cmd)
+        holder = self.holder()
+        if self.authority_supported and holder != self._shown_holder:  # the console says it too
+            self._shown_holder = holder
+            print(f"flexflight pilot: {self.authority_line()[0]}", flush=True)
+        return cmd, pitch
+
+    def _sent(self, cmd_id, cmd: dict[str, float], pitch: float, state: dict | None) -> None:
         self.health.on_sent(cmd_id)
         self.commands_sent += 1
         self.last_cmd = cmd
         if self.task_run is not None and state is not None:
             self.task_run.sample(state, pitch, cmd)
+
+    def send_tick(self, dt: float, state: dict | None) -> None:
+        cmd, pitch = self._prepare(dt, state)
+        with self._cmd_lock:
+            cmd_id = self.client.send_command(**cmd)
+        self._sent(cmd_id, cmd, pitch, state)
 
     def _command_loop(self) -> None:
         last = time.monotonic()
@@ -272,11 +297,18 @@ class PilotStation:
         """Step the paused server one command period per command; draw every draw_every periods."""
         dt = float(self.info["dt_s"]) * int(self.info.get("publish_every", 1))
         per_cmd = max(1, round(self.period / dt))
+        one_request = "step_cmd" in self.info.get("features", [])  # the command rides on the step request
         state = self.latest
         i = 0
         while not self.quit and not stop() and not self.task_run.finished():
-            self.send_tick(self.period, state)
-            state = self.client.step(per_cmd)
+            cmd, pitch = self._prepare(self.period, state)
+            if one_request:
+                new, cmd_id = self.client.step_with(per_cmd, cmd)
+            else:  # older servers: command, then step (a loaded machine may reorder them)
+                cmd_id = self.client.send_command(**cmd)
+                new = self.client.step(per_cmd)
+            self._sent(cmd_id, cmd, pitch, state)
+            state = new
             self.latest = state
             if state.get("status") == "diverged":
                 self.task_run.abort(f"diverged at t={state['t']:.3f} s")
@@ -340,7 +372,7 @@ class PilotStation:
                      "echo_ms": self.health.echo_ms if self.health.echo_ms is not None else float("nan"),
                      "frame_ms": self.frame_ms, "fps": 1e3 / max(self.frame_ms, 1e-3)},
             "source": self.source, "inputs": self.mapping.readout(self.axes) if self.axes else {},
-            "message": self.message,
+            "message": self.message or self.authority_note, "authority": self.authority_line(),
             "title": f"{self.client.keys.base}  {self.info.get('vehicle', '')}  pilot {self.pilot_id}",
         }
         if self.task_run is not None:
@@ -354,7 +386,10 @@ class PilotStation:
     def close(self) -> None:
         self.stop_event.set()
         try:
-            self.token.undeclare()
+            if self.token is not None:
+                self.token.undeclare()
+            if self.authority_supported:
+                self.client.drop_commander()  # our P/pilot/<id> token: the station is gone
         except Exception:  # noqa: BLE001 - session may already be closing
             pass
         self.states.close()
