@@ -244,6 +244,7 @@ def _fly_task(args, client, station, stop) -> int:
     first = station.states.wait_latest(client.timeout_s)
     was_running = first["status"] in ("running", "fallback")
     lockstep = args.clock == "lockstep"
+    station.take_authority(wait=True)  # the task needs the airplane (no-op on servers without authority)
     if lockstep:
         client.pause()
     start = client.reset()["state"] if not args.no_reset else station.states.wait_latest(client.timeout_s)
@@ -252,7 +253,6 @@ def _fly_task(args, client, station, stop) -> int:
         return EXIT_STOPPED
     station.latest = start
     station.set_trim_from(start)
-    station.take_authority(wait=True)  # the task needs the airplane (no-op on servers without authority)
     tr.start(start)
     publish_event(client, "task_started", f"pilot task {tr.task.name} started (seed {tr.task.seed}, {tr.pilot})",
                   start, task=tr.task.describe())
