@@ -138,7 +138,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("flightgear")
     g.add_argument("--to", default=DEFAULT_TO, metavar="HOST:PORT", help=f"FlightGear's native-fdm UDP input "
                    f"(default {DEFAULT_TO})")
-    g.add_argument("--ref", default=",".join(f"{x:g}" for x in DEFAULT_REF), metavar="LAT,LON[,ELEV_M]",
+    g.add_argument("--ref", default=",".join(repr(x) for x in DEFAULT_REF), metavar="LAT,LON[,ELEV_M]",
                    help="geodetic point of the server's north/east origin (default Edwards AFB, KEDW)")
     g.add_argument("--rate", type=float, default=60.0, metavar="HZ", help="packets per second (default 60)")
     g.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="stop after this much time")

@@ -116,3 +116,11 @@ def test_packets_from_the_server_decode_and_match_the_state(server_process):
         rx.close()
         if proc.poll() is None:
             kill_group(proc)
+
+
+def test_default_reference_point_keeps_its_digits():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    fgfs.add_arguments(parser)
+    assert fgfs.parse_ref(parser.parse_args([]).ref) == fgfs.DEFAULT_REF
