@@ -30,9 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from flexflight.server.vehicle.units import UnitError, factor, split_quantity
+from flexflight.server.vehicle.keyed import KeyedError
+from flexflight.server.vehicle.strict_yaml import located, read_yaml
+from flexflight.server.vehicle.units import si_value
 
 MAX_DURATION_S = 3600.0
 CHANNELS = {"elevator": "elevator_rad", "throttle": "throttle"}  # maneuver channel -> command wire name
@@ -139,47 +140,28 @@ class Maneuver:
 # ---------------------------------------------------------------- parsing
 
 
+def _si(value, dimension: str, where: str, missing: str, bare_ok: bool = False) -> float:
+    try:
+        return si_value(value, dimension, missing, bare_ok)
+    except ValueError as e:  # UnitError, or a magnitude that is not a number
+        raise ManeuverError(f"{where}: {e}") from None
+
+
 def _time(value, where: str) -> float:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(value, str):
-        try:
-            v, unit = split_quantity(value)
-            return v * factor(unit, "time")
-        except (UnitError, ValueError) as e:
-            raise ManeuverError(f"{where}: {e}") from None
-    raise ManeuverError(f"{where}: expected a time such as '2 s', got {value!r}")
+    return _si(value, "time", where, f"expected a time such as '2 s', got {value!r}", bare_ok=True)
 
 
 def _frequency_hz(value, where: str) -> float:
-    if not isinstance(value, str):
-        raise ManeuverError(f"{where}: a frequency needs a unit ('0.5 Hz' or '3 rad/s'), got {value!r}")
-    try:
-        v, unit = split_quantity(value)
-        return v * factor(unit, "angular_rate") / (2 * math.pi)
-    except (UnitError, ValueError) as e:
-        raise ManeuverError(f"{where}: {e}") from None
+    missing = f"a frequency needs a unit ('0.5 Hz' or '3 rad/s'), got {value!r}"
+    return _si(value, "angular_rate", where, missing) / (2 * math.pi)
 
 
 def _amplitude(value, channel: str, where: str) -> float:
     """An offset in SI: surfaces need an explicit angle unit; the throttle is a plain fraction."""
     if channel == "throttle":
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        if isinstance(value, str):
-            try:
-                v, unit = split_quantity(value)
-                return v * factor(unit, "dimensionless")
-            except (UnitError, ValueError) as e:
-                raise ManeuverError(f"{where}: {e}") from None
-        raise ManeuverError(f"{where}: throttle offsets are plain fractions such as 0.05, got {value!r}")
-    if not isinstance(value, str):
-        raise ManeuverError(f"{where}: {channel} offsets need an explicit unit ('1 deg' or '0.02 rad'), got {value!r}")
-    try:
-        v, unit = split_quantity(value)
-        return v * factor(unit, "angle")
-    except (UnitError, ValueError) as e:
-        raise ManeuverError(f"{where}: {e}") from None
+        missing = f"throttle offsets are plain fractions such as 0.05, got {value!r}"
+        return _si(value, "dimensionless", where, missing, bare_ok=True)
+    return _si(value, "angle", where, f"{channel} offsets need an explicit unit ('1 deg' or '0.02 rad'), got {value!r}")
 
 
 _KEYS = {
@@ -198,20 +180,20 @@ def parse(data: dict, source: str = "<maneuver>") -> Maneuver:
         raise ManeuverError(f"{source}: expected a mapping with 'segments'")
     unknown = set(data) - {"name", "clock", "command_rate", "settle", "segments", "description"}
     if unknown:
-        raise ManeuverError(f"{source}: unknown keys {sorted(unknown)}")
+        raise ManeuverError(f"{located(source, data, sorted(unknown)[0])}: unknown keys {sorted(unknown)}")
     clock = data.get("clock", "lockstep")
     if clock not in CLOCKS:
-        raise ManeuverError(f"{source}: clock must be one of {CLOCKS}, got {clock!r}")
-    rate = _frequency_hz(data.get("command_rate", "100 Hz"), f"{source}: command_rate")
+        raise ManeuverError(f"{located(source, data, 'clock')}: clock must be one of {CLOCKS}, got {clock!r}")
+    rate = _frequency_hz(data.get("command_rate", "100 Hz"), f"{located(source, data, 'command_rate')}: command_rate")
     if not 0 < rate <= 1000:
-        raise ManeuverError(f"{source}: command_rate must be in (0, 1000] Hz")
+        raise ManeuverError(f"{located(source, data, 'command_rate')}: command_rate must be in (0, 1000] Hz")
     raw = data.get("segments")
     if not isinstance(raw, list) or not raw:
-        raise ManeuverError(f"{source}: 'segments' must be a non-empty list")
-    t = _time(data.get("settle", 0), f"{source}: settle")
+        raise ManeuverError(f"{located(source, data, 'segments')}: 'segments' must be a non-empty list")
+    t = _time(data.get("settle", 0), f"{located(source, data, 'settle')}: settle")
     segments = []
     for i, seg in enumerate(raw):
-        where = f"{source}: segments[{i}]"
+        where = f"{located(source, raw, i)}: segments[{i}]"
         if not isinstance(seg, dict) or "type" not in seg:
             raise ManeuverError(f"{where}: expected a mapping with 'type' (one of {', '.join(SEGMENT_TYPES)})")
         kind = str(seg["type"]).replace("-", "")
@@ -259,9 +241,7 @@ def parse(data: dict, source: str = "<maneuver>") -> Maneuver:
 def load(path: str | Path) -> Maneuver:
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise ManeuverError(f"cannot read {path}: {e}") from None
-    except yaml.YAMLError as e:
-        raise ManeuverError(f"{path}: invalid YAML: {e}") from None
+        data = read_yaml(path)
+    except KeyedError as e:
+        raise ManeuverError(str(e)) from None
     return parse(data, str(path))

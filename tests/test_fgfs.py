@@ -11,7 +11,7 @@ import time
 import pytest
 
 from flexflight.clients import fgfs
-from tests.conftest import REPO, kill_group
+from tests.helpers import REPO, kill_group
 
 fgFDM = pytest.importorskip("pymavlink.fgFDM")
 Geodesic = pytest.importorskip("geographiclib.geodesic").Geodesic

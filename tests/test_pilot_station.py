@@ -14,7 +14,7 @@ import pytest
 
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot.station import PilotStation
-from tests.conftest import REPO, kill_group
+from tests.helpers import REPO, kill_group
 
 pytestmark = pytest.mark.timeout(300)
 os.environ["SDL_VIDEODRIVER"] = "dummy"

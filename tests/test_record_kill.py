@@ -1,4 +1,4 @@
-"""Killed recorder (issue 6): 20 random SIGKILLs of `flexflight record` during a 1 kHz run.
+"""Killed recorder: 20 random SIGKILLs of `flexflight record` during a 1 kHz run.
 
 Each killed file must be readable with the rerun-sdk reader and miss at most
 100 ms of sim time: the last state recorded in it (every scalar entity has
@@ -29,8 +29,8 @@ import rerun as rr
 
 from flexflight.clients import rerun_log
 from flexflight.clients.rerun_log import read_scalars
-from flexflight.server.soak import StallProbes
-from tests.conftest import REPO
+from flexflight.server.devtools.probes import StallProbes
+from tests.helpers import REPO
 from tests.test_record_server import has_footer, start_recorder
 
 pytestmark = pytest.mark.timeout(240)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flexflight.clients.rerun_log import read_scalars
-from tests.conftest import REPO, free_port, kill_group
+from tests.helpers import REPO, free_port, kill_group
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -1,4 +1,4 @@
-"""Issue 6, slow or stuck consumers: none of them may slow the loop.
+"""Slow or stuck consumers: none of them may slow the loop.
 
 Each consumer is its own process subscribed to every state: one that does
 5 ms of work per message, one that reads nothing (its zenoh handler fills up
@@ -25,8 +25,8 @@ import time
 import pytest
 
 from flexflight.server import protocol as P
-from flexflight.server.soak import DiagLog, StallProbe
-from tests.conftest import REPO, kill_group
+from flexflight.server.devtools.probes import DiagLog, StallProbe
+from tests.helpers import REPO, kill_group
 
 pytestmark = pytest.mark.timeout(240)
 CONSUMER_RCVBUF = 4096

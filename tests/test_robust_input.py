@@ -1,4 +1,4 @@
-"""Issue 6, bad input: malformed commands, a flood of them, bad control requests.
+"""Bad input: malformed commands, a flood of them, bad control requests.
 
 Real server process, real zenoh sessions on 127.0.0.1.  Rates are compared
 with a baseline measured in the same test, never with an absolute figure.
@@ -17,8 +17,8 @@ import zenoh
 
 from flexflight.clients.client import ControlError
 from flexflight.server import protocol as P
-from flexflight.server.soak import DiagLog, StallProbe
-from tests.conftest import REPO, all_finite
+from flexflight.server.devtools.probes import DiagLog, StallProbe
+from tests.helpers import REPO, all_finite
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -1,4 +1,4 @@
-"""Who may command (issue 6): `serve --secure` with real zenoh sessions on 127.0.0.1.
+"""Who may command: `serve --secure` with real zenoh sessions on 127.0.0.1.
 
 A real server process runs with a configuration from `gen-secure-config`
 (user/password dictionary, ACL deny by default).  Attackers are real zenoh
@@ -27,7 +27,7 @@ import zenoh
 from flexflight.clients.client import ClientError, ControlError
 from flexflight.server import gen_secure_config as G
 from flexflight.server import protocol as P
-from tests.conftest import REPO, free_port, start_server
+from tests.helpers import REPO, free_port, start_server
 
 pytestmark = pytest.mark.timeout(90)
 

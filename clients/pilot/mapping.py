@@ -36,7 +36,9 @@ from pathlib import Path
 
 import yaml
 
-from flexflight.server.vehicle.units import UnitError, factor, split_quantity
+from flexflight.server.vehicle.keyed import KeyedError
+from flexflight.server.vehicle.strict_yaml import read_yaml
+from flexflight.server.vehicle.units import si_value
 
 
 class MappingError(ValueError):
@@ -128,12 +130,9 @@ class Mapping:
 
 
 def _angle(value, where: str) -> float:
-    if not isinstance(value, str):
-        raise MappingError(f"{where}: needs an explicit angle unit ('10 deg'), got {value!r}")
     try:
-        v, unit = split_quantity(value)
-        return v * factor(unit, "angle")
-    except (UnitError, ValueError) as e:
+        return si_value(value, "angle", f"needs an explicit angle unit ('10 deg'), got {value!r}")
+    except ValueError as e:
         raise MappingError(f"{where}: {e}") from None
 
 
@@ -148,6 +147,8 @@ def _axis_map(d: dict, base: AxisMap, where: str) -> AxisMap:
                          for k in ("axis", "invert", "deadband", "expo", "center", "min", "max") if k in d})
     if not m.min < m.center < m.max:
         raise MappingError(f"{where}: calibration needs min < center < max, got {m.min}, {m.center}, {m.max}")
+    if not isinstance(m.invert, bool):  # "false" is a true string
+        raise MappingError(f"{where}.invert: true or false, got {m.invert!r}")
     if not isinstance(m.axis, int) or m.axis < 0:
         raise MappingError(f"{where}.axis: a joystick axis number >= 0, got {m.axis!r}")
     if not 0.0 <= float(m.deadband) < 1.0:
@@ -213,9 +214,9 @@ def save(m: Mapping, path: str | Path) -> None:
 
 def load(path: str | Path, base: Mapping | None = None) -> Mapping:
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise MappingError(f"cannot read mapping {path}: {e}") from None
+        data = read_yaml(path)
+    except KeyedError as e:
+        raise MappingError(str(e)) from None
     return parse(data, base, str(path))
 
 
