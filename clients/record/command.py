@@ -30,6 +30,7 @@ import gc
 import os
 import time
 
+from flexflight.clients import record_web  # noqa: E402
 from flexflight.clients.connection import add_connection_arguments  # noqa: E402
 from flexflight.clients.presence import ServerPresence  # noqa: E402
 from flexflight.clients.record.intake import Inbox, StateQueue  # noqa: E402
@@ -53,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="write only the write-ahead file, no archive with footer (--repair adds one later)")
     out.add_argument("--repair", metavar="KILLED.rrd",
                      help="rewrite a killed recording (no footer) as a complete file at --out, then exit")
+    record_web.add_arguments(parser)
     what = parser.add_argument_group("what to record")
     what.add_argument("--vehicle", metavar="NAME|FILE", help="shipped vehicle or vehicle YAML for the 3D outline (default: from the server)")
     what.add_argument("--exaggerate", type=float, default=5.0,
@@ -87,8 +89,10 @@ def run(args) -> int:
         return guard("record", repair)
 
     def before() -> None:
-        if not (args.out or args.spawn or args.viewer_url):
-            raise UsageError("give --out FILE.rrd, --spawn or --viewer-url")
+        if not (args.out or args.spawn or args.viewer_url or args.serve_web):
+            raise UsageError("give --out FILE.rrd, --spawn, --viewer-url or --serve-web")
+        if record_web.check(args):
+            raise UsageError(record_web.check(args))
         if args.out:
             output_path(args.out, "recording")
 
@@ -99,7 +103,7 @@ def run(args) -> int:
 def _record(args, client, say, stop) -> int:
     keys = client.keys
     where = Where(out=args.out, viewer_url=args.viewer_url, spawn=args.spawn, archive=not args.no_footer,
-                  flush_s=args.flush_ms / 1e3)
+                  flush_s=args.flush_ms / 1e3, web=args if args.serve_web else None)
     runs = RunRecorder(where, lambda: client.info(timeout_s=2.0), vehicle_arg=args.vehicle,
                        exaggeration=args.exaggerate, say=say,
                        logger_options={"flush_period_s": args.flush_ms / 1e3, "archive_period_s": args.archive_s})
@@ -114,8 +118,12 @@ def _record(args, client, say, stop) -> int:
     states = StateQueue(client.session, keys.state, args.max_queue)
     streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
                for kind, key in (("diag", keys.diag), ("event", keys.event))]
+    web_url = runs.current.outputs.web_url if runs.current is not None else None
+    if web_url:
+        print(f"flexflight record: web viewer {web_url} (gRPC {record_web.grpc_url(args)}, buffer "
+              f"{args.server_memory_limit})", flush=True)
     say(f"recording {keys.base} run {info.get('run_id', '-')} -> {args.out or ''}"
-        f"{' (viewer)' if args.spawn or args.viewer_url else ''}; "
+        f"{' (viewer)' if args.spawn or args.viewer_url or args.serve_web else ''}; "
         f"one recording per run; scalars at full rate, flush every {args.flush_ms:g} ms; "
         "3D pose 50 Hz, trail 10 Hz, bars 10 Hz")
     start = time.monotonic()

@@ -117,7 +117,7 @@ class RunRecorder:
         vehicle = info.get("vehicle") or info.get("name") or "flexflight"
         name = f"{vehicle} run {run_id or '-'} {started:%Y-%m-%d %H:%M:%S}Z"
         outputs = sinks.RunOutputs(where, run_id or str(uuid.uuid4()), name,
-                                   blueprint(modes, self.exaggeration, has_shapes, with_3d=True))
+                                   blueprint(modes, self.exaggeration, has_shapes, with_3d=True), first=self._index == 1)
         logger = StateLogger(outputs.rec, outline=outline, exaggeration=self.exaggeration,
                              flush_timeout_s=sinks.close_timeout(where), archive=outputs.archive,
                              **self.logger_options)

@@ -46,6 +46,7 @@ class Where:
     spawn: bool
     archive: bool
     flush_s: float
+    web: object = None  # the record arguments with --serve-web (clients/record_web.py), else None
 
 
 class ArchiveFile:
@@ -110,13 +111,13 @@ class ArchiveFile:
 class RunOutputs:
     """The recording streams of one run: `rec` (write-ahead file and/or viewer), `archive` (file with footer)."""
 
-    def __init__(self, where: Where, recording_id: str, name: str, blueprint):
+    def __init__(self, where: Where, recording_id: str, name: str, blueprint, first: bool = True):
         self.where = where
+        self.note = ""
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id,
                                       batcher_config=rr.ChunkBatcherConfig(flush_tick=where.flush_s))
         self.archive = None
         self.archive_file: ArchiveFile | None = None
-        self.note = ""
         sinks = []
         if where.out:
             sinks.append(rr.FileSink(where.out, write_footer=False))
@@ -125,6 +126,16 @@ class RunOutputs:
             sinks.append(rr.GrpcSink(DEFAULT_VIEWER_URL))
         elif where.viewer_url:
             sinks.append(rr.GrpcSink(where.viewer_url))
+        self.web_url = None
+        if where.web is not None:
+            from flexflight.clients import record_web
+
+            try:  # each run's stream serves it anew on the same port (the last run's server closed with it)
+                sinks.append(record_web.sink(where.web))
+                if first:
+                    self.web_url = record_web.start_viewer(where.web)
+            except Exception as e:  # noqa: BLE001 - the file still records everything
+                self.note += f"; web view not served for this run ({type(e).__name__}: {e})"
         self.rec.set_sinks(*sinks, default_blueprint=blueprint)
         self.rec.send_recording_name(name)
         if where.out and where.archive:
@@ -160,7 +171,7 @@ class RunOutputs:
 
 def close_timeout(where: Where) -> float:
     """How long the final flush waits for the sinks: the file's durability matters, a viewer must not stall us."""
-    viewer = bool(where.spawn or where.viewer_url)
+    viewer = bool(where.spawn or where.viewer_url or where.web is not None)
     if where.out:
         return 1.0 if viewer else 10.0
     return 0.5

@@ -10,9 +10,13 @@ at trim.
 from __future__ import annotations
 
 import math
+import os
+import re
+import socket
 import time
 
 from flexflight.clients import maneuvers as M
+from flexflight.clients.client import ClientError, ControlError
 from flexflight.clients.runner import RunError
 
 DEG = 180.0 / math.pi
@@ -32,6 +36,9 @@ class Run:
         self.wall_s = 0.0
         self.stopped: str | None = None
         self.dt = 0.0  # sim time between published states
+        self.seq0 = 0  # seq of the start state: nothing published before it belongs to the run
+        self.authority: dict | None = None  # who held command authority as the run started
+        self.features: tuple[str, ...] = ()  # the server's (info `features`)
         self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
         self.run_id: str | None = None  # the server's run this maneuver flies in; another one is an error
 
@@ -52,8 +59,30 @@ def _trim_controls(state: dict) -> dict[str, float]:
 
 
 def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool = True, say=print) -> Run:
-    clock = clock or maneuver.clock
+    """Fly the maneuver; with a server that has command authority, holding it for the run (given back after)."""
     info = client.info()
+    authority = "authority" in info
+    if authority:
+        client.become_commander(commander_id())
+        try:
+            client.authority("take", role="script")
+        except ControlError as e:
+            raise RunError(f"cannot take command authority for the run: {e}") from None
+    try:
+        return _fly(client, info, maneuver, clock or maneuver.clock, reset, say)
+    finally:
+        if authority:
+            try:
+                client.authority("release")
+            except ClientError:
+                pass  # lost meanwhile (an instructor took it): nothing to give back
+
+
+def commander_id() -> str:
+    return re.sub(r"[^A-Za-z0-9_.\-]", "_", f"script-{socket.gethostname()}-{os.getpid()}")
+
+
+def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say) -> Run:
     dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
     states = client.subscribe_state()
     # Stepping counts as running: a server in fallback (lost pilot, --cmd-timeout) steps too, and is resumed after.
@@ -67,9 +96,13 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
     run.run_id = start_state.get("run_id")
     run.states.append(start_state)
+    run.seq0 = int(start_state["seq"])
     run.dt = dt
+    run.authority = start_state.get("authority")
+    run.features = tuple(info.get("features", ()))
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
-        f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}")
+        f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}"
+        + (f"; command authority held by {run.authority['role']} {run.authority['src']}" if run.authority else ""))
     wall0 = time.monotonic()
     try:
         if clock == "lockstep":
@@ -79,11 +112,15 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     except KeyboardInterrupt:  # Ctrl-C / SIGTERM: keep what was flown
         run.stopped = "interrupted"
     finally:
-        client.send_command(**run.trim)  # controls back to trim whatever happened
+        client.send_command(**run.trim)  # controls back to trim whatever happened (refused if no longer ours)
         run.wall_s = time.monotonic() - wall0
         _collect(run, states, run.states[-1]["seq"] if clock == "lockstep" else None)
         if clock == "lockstep" and was_running:
-            client.resume()
+            try:
+                client.resume()
+            except ControlError:
+                if run.stopped is None or "authority" not in run.stopped:
+                    raise  # the new holder decides whether it runs
     return run
 
 
@@ -98,14 +135,24 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
     m = run.maneuver
     per_cmd = max(1, round(1.0 / (m.command_rate_hz * dt)))
     n_cmds = math.ceil(m.duration_s / (per_cmd * dt) - 1e-9)
+    # A command riding on the step request is applied before its steps whatever the load; older servers:
+    # send it first on P/cmd (the step reply's cmd_id then says whether it made it in time).
+    atomic = "step_cmd" in run.features
     for i in range(n_cmds):
         tau = i * per_cmd * dt
         cmd = run.command_at(tau)
-        cmd_id = client.send_command(**cmd)
         run.cmd_tau.append(tau)
         run.cmd_values.append(cmd)
-        reply = client.control("step", {"n": per_cmd})
-        state = reply["state"]
+        try:
+            if atomic:
+                state, cmd_id = client.step_with(per_cmd, cmd)
+            else:
+                cmd_id = client.send_command(**cmd)
+                state = client.control("step", {"n": per_cmd})["state"]
+        except ControlError:
+            if _authority_lost(client, run, states.latest):
+                return
+            raise
         run.check_run(state)
         if state.get("cmd_id") != cmd_id:
             run.cmd_unconfirmed += 1
@@ -116,18 +163,37 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
             return
 
 
+def _authority_lost(client, run: Run, state: dict | None) -> bool:
+    """Someone (an instructor) took command authority from the script: stop flying, keep what was flown."""
+    if client.src is None or not run.authority or run.authority.get("src") != client.src:
+        return False
+    holder = (state or {}).get("authority") or {}
+    if holder.get("src") == client.src:
+        return False
+    who = f"{holder.get('role')} {holder.get('src')}" if holder else "nobody (it lapsed)"
+    run.stopped = f"command authority taken at t={(state or {}).get('t', float('nan')):.3f} s, now held by {who}"
+    return True
+
+
 def _fly_realtime(client, run: Run, states) -> None:
     m = run.maneuver
     period = 1.0 / m.command_rate_hz
     next_wall = time.monotonic()
     while True:
         latest = states.latest
+        if latest is None or latest["seq"] < run.seq0:  # still a state from before the start (reset)
+            if time.monotonic() - next_wall > client.timeout_s:
+                raise RunError(f"no state from the server for {client.timeout_s:g} s")
+            time.sleep(0.001)
+            continue
         run.check_run(latest)
         tau = float(latest["t"]) - run.t0
         if tau >= m.duration_s:
             return
         if latest.get("status") == "diverged":
             run.stopped = f"diverged at t={latest['t']:.3f} s"
+            return
+        if _authority_lost(client, run, latest):
             return
         cmd = run.command_at(tau + period / 2)  # centre of the hold interval
         client.send_command(**cmd)
@@ -155,7 +221,9 @@ def _collect(run: Run, states, last_seq: int | None) -> None:
             if run.run_id is not None and s.get("run_id", run.run_id) != run.run_id:
                 continue  # another run's (seq and t restart with a run): never mixed in
             stream_max = max(stream_max, s["seq"])
-            if run.t0 <= s["t"] <= t_end:
+            # seq never goes back (reset included): a lower one was published before the run's start state,
+            # perhaps with a sim time inside the window (a young server, reset), delivered late under load.
+            if s["seq"] >= run.seq0 and run.t0 <= s["t"] <= t_end:
                 got.setdefault(s["seq"], s)
         time.sleep(0.01)
     kept: list[dict] = []

@@ -43,7 +43,11 @@ CONTROL_RESUME = "resume"
 CONTROL_RESET = "reset"
 CONTROL_TRIM = "trim"
 CONTROL_STEP = "step"
-CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+CONTROL_AUTHORITY = "authority"  # take / give back command authority (server/authority.py)
+CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_AUTHORITY)
+# The control requests that change the flight: only the authority holder's are served while someone holds it.
+FLIGHT_CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+SRC = "src"  # the commander id a command or control request carries (command authority)
 
 # The keys under P every server declares (besides ctl/<control> and pilot/<id>).
 MESSAGE_KEYS = ("state", "cmd", "diag", "event", "info", "alive")
@@ -98,6 +102,10 @@ class Keys:
             raise ValueError(f"unknown control {control!r}; known: {', '.join(CONTROLS)}")
         return self.key("ctl", control)
 
+    def commander(self, commander_id: str) -> str:
+        """Liveliness key of a script or instructor station (command authority: its loss is noticed)."""
+        return self.key("commander", check_key_chunks(commander_id, "commander id"))
+
     def pilot(self, pilot_id: str) -> str:
         """Liveliness key of one pilot station (the lost-pilot fallback)."""
         return self.key("pilot", check_key_chunks(pilot_id, "pilot id"))
@@ -110,6 +118,13 @@ class Keys:
     def pilot_id(self, key: str) -> str:
         """The id in a pilot liveliness key P/pilot/<id>."""
         return key[len(self.key("pilot")) + 1:]
+
+    commander_any = property(lambda self: self.key("commander", "*"))
+    commander_all = property(lambda self: self.key("commander", "**"))
+
+    def commander_id(self, key: str) -> str:
+        """The id in a commander liveliness key P/commander/<id>."""
+        return key[len(self.key("commander")) + 1:]
 
     def as_dict(self) -> dict[str, str]:
         keys = {k: getattr(self, k) for k in MESSAGE_KEYS}
@@ -138,6 +153,7 @@ STATE_ENVELOPE_FIELDS = (
     ("status", "", f"one of {', '.join(STATUSES)}"),
     ("cmd_id", "1", "id of the last applied command, or null"),
     ("wall_time", "s", "server wall clock (Unix time) when the state was published"),
+    ("authority", "", "command authority holder {src, role}, or null (nobody: every command applies)"),
 )
 
 # Physics fields every state message carries (the snapshot may add more).
@@ -169,10 +185,14 @@ def new_run_id() -> str:
 
 
 def state_message(seq: int, status: str, cmd_id: int | None, wall_time_s: float,
-                  snapshot: dict[str, Any], run_id: str = "") -> dict[str, Any]:
-    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`)."""
+                  snapshot: dict[str, Any], authority: dict[str, str] | None = None,
+                  run_id: str = "") -> dict[str, Any]:
+    """One `P/state` message: protocol envelope + the simulation snapshot (has `t`).
+
+    authority: the command authority holder {"src", "role"}, or None (nobody).
+    """
     msg = {"v": PROTOCOL_VERSION, "run_id": run_id, "seq": seq, "status": status, "cmd_id": cmd_id,
-           "wall_time": wall_time_s}
+           "wall_time": wall_time_s, "authority": authority}
     msg.update(snapshot)
     return msg
 
@@ -202,8 +222,10 @@ EVENT_ERROR = "error"
 EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
 EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
 EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
+EVENT_AUTHORITY = "authority"  # command authority changed hands (`holder`, `previous`)
 EVENTS = (EVENT_STARTED, EVENT_STOPPED, EVENT_PAUSED, EVENT_RESUMED, EVENT_RESET, EVENT_TRIMMED, EVENT_DIVERGED,
-          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED)
+          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED,
+          EVENT_AUTHORITY)
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
-from flexflight.server.protocol import encode
+from flexflight.server.protocol import _CHUNK, SRC, encode
 
 # ---------------------------------------------------------------- commands
 # `P/cmd` payload: {"id": int?, "<surface>_rad": float?, "throttle": float?}.
@@ -41,6 +41,7 @@ REJECT_WRONG_TYPE = "wrong_type"
 REJECT_OUT_OF_RANGE = "out_of_range"
 REJECT_BAD_ID = "bad_id"
 REJECT_STALE_ID = "stale_id"
+REJECT_NO_AUTHORITY = "no_authority"  # valid, but someone else holds command authority
 REJECT_REASONS = (
     REJECT_EMPTY,
     REJECT_TOO_LARGE,
@@ -57,7 +58,9 @@ REJECT_REASONS = (
     REJECT_OUT_OF_RANGE,
     REJECT_BAD_ID,
     REJECT_STALE_ID,
+    REJECT_NO_AUTHORITY,
 )
+MALFORMED_REASONS = REJECT_REASONS[:-1]  # all but no_authority: what is wrong with the message itself
 
 
 @dataclass(frozen=True)
@@ -85,12 +88,14 @@ class Command:
 
     values: dict[str, float]
     id: int | None = None
+    src: str | None = None  # the sender's commander id, if it gave one
 
 
 @dataclass(frozen=True)
 class Rejection:
     reason: str  # one of REJECT_REASONS
     detail: str
+    src: str | None = None  # the sender's commander id, when it gave one (told in the cmd_rejected event)
 
 
 class _Reject(Exception):
@@ -170,9 +175,9 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
     if not payload:
         return Rejection(REJECT_EMPTY, "empty payload")
     obj = parse_guarded(payload)
-    unknown = sorted(k for k in obj if k != CMD_ID and k not in spec.ranges)
+    unknown = sorted(k for k in obj if k not in (CMD_ID, SRC) and k not in spec.ranges)
     if unknown:
-        known = ", ".join([CMD_ID, *spec.ranges])
+        known = ", ".join([CMD_ID, SRC, *spec.ranges])
         return Rejection(REJECT_UNKNOWN_FIELD, f"unknown field {unknown[0][:40]!r}; known: {known}")
 
     cmd_id = obj.get(CMD_ID)
@@ -184,6 +189,10 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
         if last_id is not None and cmd_id <= last_id:
             return Rejection(REJECT_STALE_ID, f"id {cmd_id} not above last accepted id {last_id}")
 
+    src = obj.get(SRC)
+    if SRC in obj and not _is_commander_id(src):
+        return Rejection(REJECT_WRONG_TYPE, f"src must be a commander id (1-{MAX_SRC_LEN} characters of letters, "
+                                            f"digits, '_', '.', '-'), got {str(src)[:40]!r}")
     values: dict[str, float] = {}
     for wire, (lo, hi) in spec.ranges.items():
         if wire not in obj:
@@ -197,14 +206,23 @@ def _validate(payload: bytes, spec: CommandSpec, last_id: int | None) -> Command
         values[wire] = value
     if not values:
         return Rejection(REJECT_MISSING_FIELDS, f"no control field; expected one of {', '.join(spec.ranges)}")
-    return Command(values=values, id=cmd_id)
+    return Command(values=values, id=cmd_id, src=src)
 
 
-def command_payload(values: dict[str, float], cmd_id: int | None = None) -> bytes:
+MAX_SRC_LEN = 128
+
+
+def _is_commander_id(src: Any) -> bool:
+    return isinstance(src, str) and 0 < len(src) <= MAX_SRC_LEN and _CHUNK.match(src) is not None
+
+
+def command_payload(values: dict[str, float], cmd_id: int | None = None, src: str | None = None) -> bytes:
     """Client side: the JSON payload of a command."""
     msg: dict[str, Any] = {}
     if cmd_id is not None:
         msg[CMD_ID] = int(cmd_id)
+    if src is not None:
+        msg[SRC] = src
     msg.update({k: float(v) for k, v in values.items()})
     return encode(msg)
 
@@ -214,15 +232,34 @@ MAX_LOCKSTEP_STEPS = 1_000_000  # per `ctl/step` query
 
 
 def parse_step_request(payload: bytes | None) -> int:
-    """`ctl/step` payload {"n": int} (default 1) -> n; raises ValueError."""
+    """`ctl/step` payload {"n": int, "cmd": {...}} (n default 1) -> n; raises ValueError."""
     obj = _parse_control_payload(payload)
     n = obj.get("n", 1)
     if type(n) is not int or not 1 <= n <= MAX_LOCKSTEP_STEPS:
         raise ValueError(f"n must be an integer in [1, {MAX_LOCKSTEP_STEPS}], got {str(n)[:40]}")
-    unknown = set(obj) - {"n"}
+    unknown = set(obj) - {"n", STEP_CMD}
     if unknown:
-        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n")
+        raise ValueError(f"unknown field {sorted(unknown)[0]!r} in step request; known: n, {STEP_CMD}")
     return n
+
+
+STEP_CMD = "cmd"  # a command riding on ctl/step: applied before the first of its steps, atomically
+
+
+def step_command(payload: bytes | None) -> bytes | None:
+    """The command a `ctl/step` request carries, as a P/cmd payload (to validate like any command), or None.
+
+    Its `src` is the request's unless it names its own.
+    """
+    obj = _parse_control_payload(payload, keep_src=True)
+    cmd = obj.get(STEP_CMD)
+    if cmd is None:
+        return None
+    if not isinstance(cmd, dict):
+        raise ValueError(f"{STEP_CMD} must be a command object like P/cmd's, got {type(cmd).__name__}")
+    if SRC in obj and SRC not in cmd:
+        cmd = {**cmd, SRC: obj[SRC]}
+    return encode(cmd)
 
 
 def parse_empty_request(payload: bytes | None, control: str) -> None:
@@ -247,11 +284,30 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
     return out[0], out[1]
 
 
-def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:
-    """A ctl/* request body (empty means {}); ValueError says what is wrong."""
+def _parse_control_payload(payload: bytes | None, keep_src: bool = False) -> dict[str, Any]:
+    """A ctl/* request body (empty means {}); ValueError says what is wrong.
+
+    Every request may say who sends it (`src`, command authority): checked
+    here, and left out for the parsers of the request's own fields unless keep_src.
+    """
     if not payload:
         return {}
     try:
-        return parse_guarded(payload)
+        obj = parse_guarded(payload)
     except _Reject as r:
         raise ValueError(f"request is not a flat JSON object ({r.rejection.reason}): {r.rejection.detail}") from None
+    if SRC in obj and not _is_commander_id(obj[SRC]):
+        raise ValueError(f"src must be a commander id (letters, digits, '_', '.', '-'), got {str(obj[SRC])[:40]!r}")
+    if not keep_src:
+        obj.pop(SRC, None)
+    return obj
+
+
+def control_src(payload: bytes | None) -> str | None:
+    """The commander id a control request carries (`src`), or None; raises ValueError if malformed."""
+    return _parse_control_payload(payload, keep_src=True).get(SRC)
+
+
+def parse_authority_request(payload: bytes | None) -> dict[str, Any]:
+    """`ctl/authority` payload {"action": .., "src": .., "role": ..} as a dict (checked by server.authority)."""
+    return _parse_control_payload(payload, keep_src=True)
