@@ -92,14 +92,17 @@ def test_readme_full_session(tmp_path):
         np.testing.assert_array_equal(ours[col], ref[col], err_msg=col)
     assert "authority: script" in pilot_out and "NOT applied" in pilot_out
 
-    # `rerun runs/session.rrd` opens a viewer; here: the file it opens is complete and holds the session
-    assert viewer[1] == record[record.index("--out") + 1] == "runs/session.rrd"
-    from flexflight.clients.rerun_log import read_scalars
+    # `rerun runs/session*.rrd` opens a viewer on every run's recording: the run before the script's reset in
+    # session.rrd, the script's run (its reset began a new one) in session-2.rrd; both complete
+    assert record[record.index("--out") + 1] == "runs/session.rrd" and viewer[1] == "runs/session*.rrd"
+    from flexflight.clients.record.rrdfile import read_scalars
 
-    data = read_scalars(clone / "runs" / "session.rrd", ["sensors/q_cockpit_radps"])
+    files = sorted((clone / "runs").glob("session*.rrd"))
+    assert [f.name for f in files] == ["session-2.rrd", "session.rrd"], files
+    data = read_scalars(clone / "runs" / "session-2.rrd", ["sensors/q_cockpit_radps"])
     t, q = data["sensors/q_cockpit_radps"]
     assert len(t) > 1000 and np.abs(q).max() > np.abs(ref["sensors.q_cockpit_radps"]).max() * 0.9
-    texts = event_texts(clone / "runs" / "session.rrd")
+    texts = event_texts(clone / "runs" / "session-2.rrd")
     assert any(x.startswith("authority: script") for x in texts), texts[-20:]
     assert any(x == "authority: nobody" for x in texts)
 

@@ -12,7 +12,7 @@ import urllib.request
 import numpy as np
 import pytest
 
-from flexflight.clients.rerun_log import read_scalars
+from flexflight.clients.record.rrdfile import read_scalars
 from tests.helpers import REPO, free_port, kill_group
 
 pytestmark = pytest.mark.timeout(180)
