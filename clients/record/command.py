@@ -35,7 +35,7 @@ from flexflight.clients.connection import add_connection_arguments  # noqa: E402
 from flexflight.clients.presence import ServerPresence  # noqa: E402
 from flexflight.clients.record.intake import Inbox, StateQueue  # noqa: E402
 from flexflight.clients.record.rrdfile import repair  # noqa: E402
-from flexflight.clients.record.runs import RunRecorder  # noqa: E402
+from flexflight.clients.record.runs import GONE, RunRecorder  # noqa: E402
 from flexflight.clients.record.sinks import DEFAULT_VIEWER_URL, Where  # noqa: E402
 from flexflight.server.cliopts import quantity  # noqa: E402
 
@@ -135,7 +135,7 @@ def _record(args, client, say, stop) -> int:
             for alive, _ in presence.changes():
                 if not alive:  # the run is over: its file complete now, whether or not a server comes back
                     say(f"{presence.describe()}: waiting for it to come back")
-                    runs.end("server gone")
+                    runs.end(GONE)
                 elif presence.gone_count:
                     say(f"server {keys.base} is back: its new run goes to a new recording")
             inbox.ready.wait(min(states.POLL_S, max(runs.due_in(), 0.0)))

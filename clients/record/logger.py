@@ -138,6 +138,14 @@ class StateLogger:
         rr.BarChart(np.zeros(2), abscissa=np.arange(1.0, 3.0))
         rr.TextLog("warm-up", level="INFO")
 
+    @property
+    def last_seq(self) -> int | None:
+        return self._last_seq
+
+    def continue_from(self, last_seq: int | None) -> None:
+        """The same run, recorded on after an absence: count the seq gap from where the last recording ended."""
+        self._last_seq = last_seq
+
     def log_document(self, entity: str, text: str) -> None:
         self._log(entity, rr.TextDocument(text), static=True)
 

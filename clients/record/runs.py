@@ -35,6 +35,10 @@ class Finished:
     first_t: float | None
     last_t: float
     ended: str
+    last_seq: int | None = None
+
+
+GONE = "server gone"
 
 
 class _Current:
@@ -82,7 +86,7 @@ class RunRecorder:
         cur = self.current
         if cur is not None and run_id == cur.run_id:
             return cur.logger
-        if run_id in self.ended_ids:
+        if run_id in self.ended_ids:  # superseded by a later run: never reopened
             self.stale += 1
             return None
         if not begin:
@@ -123,7 +127,12 @@ class RunRecorder:
                              **self.logger_options)
         logger.log_static({k: v for k, v in info.items() if isinstance(v, (str, int, float))})
         before = self.finished[-1] if self.finished else None
-        after = f" after run {before.run_id} ({before.ended}; in {before.path or 'the viewer'})" if before else ""
+        continued = before is not None and before.run_id == run_id  # the server was gone, its run goes on
+        if continued:
+            after = (f" (continued: the server was gone; its start is in {before.path or 'the viewer'}, "
+                     "same recording id)")
+        else:
+            after = f" after run {before.run_id} ({before.ended}; in {before.path or 'the viewer'})" if before else ""
         logger.log_document("run", "\n".join([
             f"run_id: {run_id or '(server without run ids)'}",
             f"server: {info.get('prefix', '?')}/{info.get('name', '?')}",
@@ -133,6 +142,8 @@ class RunRecorder:
             f"previous run: {before.run_id + ' in ' + str(before.path) if before else '(none)'}",
         ]))
         logger.event(f"run {run_id or '-'} began{after}")
+        if continued:
+            logger.continue_from(before.last_seq)  # the outage shows as a seq gap here
         self.current = _Current(run_id, self._index, outputs, logger, path)
         if not quiet:
             self.say(f"recording run {run_id or '-'} of {vehicle}" + (f" -> {path}" if path else ""))
@@ -148,9 +159,11 @@ class RunRecorder:
         cur.logger.event(f"run {cur.run_id or '-'} ended: {reason}{hint}", "WARN" if "gone" in reason else "INFO")
         cur.logger.close()
         how = cur.outputs.finish()
-        done = Finished(cur.run_id, cur.path, cur.logger.figures(), how, cur.first_t, cur.logger.last_t, reason)
+        done = Finished(cur.run_id, cur.path, cur.logger.figures(), how, cur.first_t, cur.logger.last_t, reason,
+                        cur.logger.last_seq)
         self.finished.append(done)
-        self.ended_ids.add(cur.run_id)
+        if reason != GONE:  # a run the server left for a new one; after an absence the same run may go on
+            self.ended_ids.add(cur.run_id)
         return done
 
     # ------------------------------------------------------------ pacing
