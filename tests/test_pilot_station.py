@@ -20,7 +20,8 @@ pytestmark = pytest.mark.timeout(300)
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 TRACK = ["--task", "pitch-tracking", "--task-duration", "30", "--seed", "7", "--pilot-model", "crossover", "--headless"]
-REALTIME_RMS_TOLERANCE = 0.25  # relative: real time samples the states the wall clock gives it
+REALTIME_RMS_TOLERANCE = 0.5  # relative: real time samples the states the wall clock gives it; measured 3 % on a
+# quiet machine, 13 % and 45 % with seven other test suites running (late states act as extra pilot delay)
 
 
 def _pilot(srv, *extra, timeout=200) -> str:
