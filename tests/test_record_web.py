@@ -29,7 +29,10 @@ def _receive(grpc_port: int, path, seconds: float) -> str:
     viewer = subprocess.Popen([sys.executable, "-m", "rerun", "--connect", f"rerun+http://127.0.0.1:{grpc_port}/proxy",
                                "--save", str(path), "--port", str(free_port())],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    time.sleep(seconds)
+    deadline = time.monotonic() + 60.0  # the CLI's start-up is slow on a loaded machine
+    while not (path.exists() and path.stat().st_size > 0) and time.monotonic() < deadline and viewer.poll() is None:
+        time.sleep(0.1)
+    time.sleep(seconds)  # receiving from now on
     viewer.send_signal(signal.SIGINT)
     try:
         out, _ = viewer.communicate(timeout=20)
