@@ -11,7 +11,6 @@ import time
 
 import pytest
 
-from flexflight.clients.pilot import cli as pilot  # noqa: F401
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot.station import PilotStation
 from tests.helpers import REPO, spawn_cli
