@@ -125,7 +125,7 @@ def _noise_factor(Ad, Qd, C, P, rows):
     for rank in range(1, len(rows) + 1):
         keep = order[:rank]
         L = vecs[:, keep] * np.sqrt(np.maximum(vals[keep], 0.0))
-        cut = np.diag(c @ scipy.linalg.solve_discrete_lyapunov(a, L @ L.T) @ c.T)
+        cut = np.diag(c @ scipy.linalg.solve_discrete_lyapunov(a, L @ L.T, method="bilinear") @ c.T)
         err = float(np.max(np.abs(cut - full) / np.where(full > 0, full, 1.0)))
         if err <= RANK_TOLERANCE:
             break
