@@ -15,6 +15,7 @@ from flexflight.server.core import envelope as E
 from flexflight.server.core import eom, flat
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
+from flexflight.server.core.wind.field import WindField
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
 
 
@@ -48,6 +49,8 @@ class Simulation:
         self._actuated = I.actuated_slice(n_act)
         self._wind = I.wind_slice(n_act)
         self._gust_rate = I.gust_rate_slice(n_act)
+        # The air mass (steady wind, turbulence, gusts); while active it owns the wind channels.
+        self.wind = WindField(vehicle.span_m, self.dt, 6 + self.n_modes)
         self.reset()
 
     # -- state ------------------------------------------------------------
@@ -108,6 +111,21 @@ class Simulation:
                 raise ValueError(f"{name} must be {sl.stop - sl.start} finite numbers, got {value!r}")
             self.u_applied[sl] = arr
 
+    def calm(self) -> None:
+        """Zero the wind and gust-rate channels and the gust-penetration increments (still air)."""
+        self.u_applied[self._wind] = 0.0
+        self.u_applied[self._gust_rate] = 0.0
+        self.wind.clear_station_rows(self._workspace, self.x.size)
+
+    def wind_ned_mps(self) -> np.ndarray:
+        """The air's velocity at the CG relative to the ground, NED (C_nb wind_body)."""
+        phi, theta, psi = self.x[S.EULER]
+        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+        c_nb = np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+                         [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+                         [-st, sf * ct, cf * ct]])
+        return c_nb @ self.u_applied[self._wind]
+
     @property
     def wind_body_mps(self) -> np.ndarray:
         return self.u_applied[self._wind]
@@ -121,8 +139,14 @@ class Simulation:
         """Advance up to n steps; returns the number done (fewer if the run diverged)."""
         if self.diverged_reason is not None or n <= 0:
             return 0
-        done, code = flat.steps_checked(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
-                                        self._flat_params, self._workspace, self._env)
+        if self.wind.active:
+            done, code = self.wind.steps(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
+                                         self._flat_params, self._workspace, self._env)
+            if not self.wind.active:
+                self.calm()
+        else:
+            done, code = flat.steps_checked(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
+                                            self._flat_params, self._workspace, self._env)
         self.step_count += done
         self.t = self.step_count * self.dt  # no accumulated round-off from adding dt
         if code != E.OK:

@@ -1,0 +1,146 @@
+"""The stepping loop with the atmosphere: wind inputs refreshed every step.
+
+Per step, before the actuators and the RK4 step (server.core.flat's order):
+  1. turbulence filter step (server.core.wind.discrete) -> the air at the nose;
+  2. the 1-cos gust advances by the distance flown relative to the air, s += V dt;
+  3. uniform airframe (no stations): wind_body = C_bn steady_ned + turbulence
+     + gust, gust rates = turbulence p_g, q_g, r_g;
+     with stations: the CG's wind (air data) is the nose's air x_0 / V ago, each
+     station's is (x_0 - x_i) / V ago, and their differences go to the per-row
+     alpha/beta increments (server.core.wind.stations); q_g and r_g are then
+     left out -- the stations resolve the same fore-aft gradient -- and p_g stays.
+  4. the values are written into the input vector's wind and gust-rate
+     channels (server.core.inputs), held over the step like every input.
+
+Gust direction: "vertical" is along -z body (an up-gust for a positive
+amplitude in level flight), "lateral" along +y body.
+
+`wf` (float64, layout WF_*) carries the settings and the loop's own state, so
+one call continues where the last stopped, bit for bit.
+"""
+
+import math
+
+from flexflight.server.core import inputs as I
+from flexflight.server.core import state as S
+from flexflight.server.core.eom import W_GUST_D_ALPHA, W_GUST_D_BETA
+from flexflight.server.core.envelope import violation
+from flexflight.server.core.flat import check_inputs, params_view, workspace_view
+from flexflight.server.core.jit import kernel
+from flexflight.server.core.rk4 import actuate, rk4_step
+from flexflight.server.core.wind.discrete import filter_step
+from flexflight.server.core.wind.gust import one_minus_cos
+from flexflight.server.core.wind.stations import delayed, push
+
+WF_STEADY = 0  # 3: steady wind, NED, m/s
+WF_TURB_ON = 3
+WF_GUST_ACTIVE = 4
+WF_GUST_S = 5  # m penetrated by the nose
+WF_GUST_H = 6  # gradient H, m
+WF_GUST_U = 7  # amplitude U_ds, m/s
+WF_GUST_AXIS = 8  # 0 vertical, 1 lateral
+WF_X_NOSE = 9  # m, foremost station
+WF_HEAD = 10  # ring-buffer head
+WF_GUST_SPAN = 11  # m from the nose to the last station (the gust is over when it has passed it)
+N_WF = 12
+
+
+@kernel
+def _gust_components(wf, s):
+    """(v_g, w_g) body of the 1-cos gust at penetration distance s."""
+    g = one_minus_cos(s, wf[WF_GUST_H], wf[WF_GUST_U])
+    if wf[WF_GUST_AXIS] == 0.0:
+        return 0.0, -g
+    return g, 0.0
+
+
+@kernel
+def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w, st_v,
+                force_work):
+    """Steps 1-4 of the module docstring: refresh u's wind channels (and the station increments)."""
+    k = I.wind_index(u.shape[0])
+    g = I.gust_rate_index(u.shape[0])
+    ua, va, wa = x[S.VEL_U] - u[k], x[S.VEL_V] - u[k + 1], x[S.VEL_W] - u[k + 2]
+    airspeed = max(math.sqrt(ua * ua + va * va + wa * wa), 1.0)
+    tu = tv = tw = tp = tq = tr = 0.0
+    if wf[WF_TURB_ON] != 0.0:
+        filter_step(tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty)
+        tu, tv, tw, tp, tq, tr = ty[0], ty[1], ty[2], ty[3], ty[4], ty[5]
+    if wf[WF_GUST_ACTIVE] != 0.0:
+        wf[WF_GUST_S] += airspeed * dt
+        if wf[WF_GUST_S] - wf[WF_GUST_SPAN] > 2.0 * wf[WF_GUST_H]:
+            wf[WF_GUST_ACTIVE] = 0.0
+    # Steady wind, NED -> body (transpose of the navigation matrix in eom).
+    phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+    n_, e_, d_ = wf[WF_STEADY], wf[WF_STEADY + 1], wf[WF_STEADY + 2]
+    su = cth * cpsi * n_ + cth * spsi * e_ - sth * d_
+    sv = (sphi * sth * cpsi - cphi * spsi) * n_ + (sphi * sth * spsi + cphi * cpsi) * e_ + sphi * cth * d_
+    sw = (cphi * sth * cpsi + sphi * spsi) * n_ + (cphi * sth * spsi - sphi * cpsi) * e_ + cphi * cth * d_
+    n_st = st_x.shape[0]
+    active = wf[WF_GUST_ACTIVE] != 0.0
+    if n_st == 0:
+        gv, gw = _gust_components(wf, wf[WF_GUST_S]) if active else (0.0, 0.0)
+        u[k] = su + tu
+        u[k + 1] = sv + tv + gv
+        u[k + 2] = sw + tw + gw
+        u[g] = tp
+        u[g + 1] = tq
+        u[g + 2] = tr
+        return
+    head = push(st_buf, int(wf[WF_HEAD]), tu, tv, tw)
+    wf[WF_HEAD] = head
+    x0 = wf[WF_X_NOSE]
+    per_m = 1.0 / (airspeed * dt)
+    d_cg = x0 * per_m
+    gv, gw = _gust_components(wf, wf[WF_GUST_S] - x0) if active else (0.0, 0.0)
+    cg_u = delayed(st_buf, head, d_cg, 0)
+    cg_v = delayed(st_buf, head, d_cg, 1) + gv
+    cg_w = delayed(st_buf, head, d_cg, 2) + gw
+    for i in range(n_st):
+        d_i = (x0 - st_x[i]) * per_m
+        gv_i, gw_i = _gust_components(wf, wf[WF_GUST_S] - (x0 - st_x[i])) if active else (0.0, 0.0)
+        st_v[i] = delayed(st_buf, head, d_i, 1) + gv_i
+        st_w[i] = delayed(st_buf, head, d_i, 2) + gw_i
+    n_rows = st_shares.shape[1]
+    inv_v = 1.0 / airspeed
+    for r in range(n_rows):
+        da = 0.0
+        db = 0.0
+        for i in range(n_st):
+            da += st_shares[i, r] * (st_w[i] - cg_w)
+            db += st_shares[i, r] * (st_v[i] - cg_v)
+        force_work[W_GUST_D_ALPHA, r] = -da * inv_v
+        force_work[W_GUST_D_BETA, r] = -db * inv_v
+    u[k] = su + cg_u
+    u[k + 1] = sv + cg_v
+    u[k + 2] = sw + cg_w
+    u[g] = tp
+    u[g + 1] = 0.0
+    u[g + 2] = 0.0
+
+
+@kernel
+def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds, wf, tx, tm, sd,
+                       sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w, st_v):
+    """server.core.flat.steps_checked with the wind refreshed before every step."""
+    check_inputs(u_applied, flat_params)
+    nc = u_command.shape[0]
+    p = params_view(flat_params)
+    ws = workspace_view(flat_ws, x.shape[0])
+    n_states = x.shape[0]
+    for step in range(n):
+        for i in range(n_states):
+            ws.x_prev[i] = x[i]
+        update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf,
+                    st_w, st_v, ws.force_work)
+        actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
+        rk4_step(x, u_applied, dt, p, ws)
+        code = violation(x, env_bounds)
+        if code != 0:
+            for i in range(n_states):
+                x[i] = ws.x_prev[i]
+            return step, code
+    return n, 0
