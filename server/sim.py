@@ -15,6 +15,8 @@ from flexflight.server.core import envelope as E
 from flexflight.server.core import eom, flat
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
+from flexflight.server.core.cockpit import nz_cockpit_g
+from flexflight.server.core.params import S_GRAVITY
 from flexflight.server.core.wind.field import WindField
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
 
@@ -50,7 +52,8 @@ class Simulation:
         self._wind = I.wind_slice(n_act)
         self._gust_rate = I.gust_rate_slice(n_act)
         # The air mass (steady wind, turbulence, gusts); while active it owns the wind channels.
-        self.wind = WindField(vehicle.span_m, self.dt, 6 + self.n_modes)
+        stations = vehicle.gust_stations or (None, None)
+        self.wind = WindField(vehicle.span_m, self.dt, 6 + self.n_modes, *stations)
         self.reset()
 
     # -- state ------------------------------------------------------------
@@ -117,6 +120,12 @@ class Simulation:
         self.u_applied[self._gust_rate] = 0.0
         self.wind.clear_station_rows(self._workspace, self.x.size)
 
+    def nz_cockpit_g(self) -> float:
+        """Load factor at the pilot's station (server.core.cockpit); call after outputs()."""
+        v = self.vehicle
+        return nz_cockpit_g(self.x, self._xdot, float(self._out[S.OUT_NZ]), v.cockpit_position_m,
+                            v.cockpit_mode_dz_m, float(self._params.scalars[S_GRAVITY]))
+
     def wind_ned_mps(self) -> np.ndarray:
         """The air's velocity at the CG relative to the ground, NED (C_nb wind_body)."""
         phi, theta, psi = self.x[S.EULER]
@@ -173,11 +182,13 @@ class Simulation:
         snap["sensors"] = {
             "q_cockpit_radps": float(y[S.OUT_Q_COCKPIT]),
             "nz_g": float(y[S.OUT_NZ]),
+            "nz_cockpit_g": self.nz_cockpit_g(),
             "alpha_dot_radps": float(y[S.OUT_ALPHA_DOT]),
             "qbar_pa": float(y[S.OUT_QBAR]),
             "thrust_n": float(y[S.OUT_THRUST]),
         }
         snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
+        snap["wind_ned_mps"] = self.wind_ned_mps().tolist()
         return snap
 
     def fields(self) -> list[dict]:
@@ -193,9 +204,11 @@ class Simulation:
             {"name": "altitude_m", "unit": "m", "size": 1},
             {"name": "sensors.q_cockpit_radps", "unit": "rad/s", "size": 1},
             {"name": "sensors.nz_g", "unit": "1", "size": 1},
+            {"name": "sensors.nz_cockpit_g", "unit": "1", "size": 1},
             {"name": "sensors.alpha_dot_radps", "unit": "rad/s", "size": 1},
             {"name": "sensors.qbar_pa", "unit": "Pa", "size": 1},
             {"name": "sensors.thrust_n", "unit": "N", "size": 1},
+            {"name": "wind_ned_mps", "unit": "m/s", "size": 3, "components": ["north", "east", "down"]},
         ]
         for c in self.vehicle.controls:
             out.append({"name": f"controls.{c.wire_name}", "unit": "rad" if c.kind == "surface" else "1",

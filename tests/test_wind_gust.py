@@ -73,12 +73,12 @@ def test_delayed_interpolates_a_ramp_exactly():
 
 
 def test_row_increments():
-    shares = np.array([[0.7, 0.0, 0.5], [0.3, 1.0, 0.5]])  # 2 stations x 3 rows
-    da, db = np.zeros(3), np.zeros(3)
-    stations.row_increments(np.array([2.0, 2.0]), np.array([1.0, 1.0]), 2.0, 1.0, shares, 100.0, da, db)
-    assert np.all(da == 0.0) and np.all(db == 0.0)  # uniform air: air data has it all
-    stations.row_increments(np.array([3.0, 1.0]), np.zeros(2), 1.0, 0.0, shares, 100.0, da, db)
-    assert np.allclose(da, -np.array([0.7 * 2.0, 0.0, 0.5 * 2.0]) / 100.0)
+    shares = np.array([[0.7, 0.0, 1.5], [0.3, 1.0, -0.5]])  # 2 stations x 3 rows
+    da = np.zeros(3)
+    stations.row_increments(np.array([2.0, 2.0]), 2.0, shares, 100.0, da)
+    assert np.all(da == 0.0)  # uniform air: air data has it all
+    stations.row_increments(np.array([3.0, 1.0]), 1.0, shares, 100.0, da)
+    assert np.allclose(da, -np.array([0.7 * 2.0, 0.0, 1.5 * 2.0]) / 100.0)
 
 
 def test_station_validation():

@@ -79,6 +79,7 @@ sensors:
   cockpit:
     # q_cockpit = q + sum s_i eta_dot_i (the paper gives no slopes: inferred).
     pitch_rate_mode_slopes: {value: [0.0263, 0.0337, 0.0335, 5.04], unit: rad}
+    position: {value: [60.0, 0.0, 0.0], unit: ft}   # inferred, see below; no mode displacements given
 
 flight_condition:              # the paper's trim point
   altitude: 5000 ft
@@ -127,6 +128,17 @@ inferred:
     and 0.007 (C3); the other entries of that row are taken as 0.
   generalized_forces.rows.Z[q]: >-
     Printed as +14.7; -14.7 moves the short period off Table 7, so +14.7 is kept.
+  sensors.cockpit.position: >-
+    Not given by the paper: 20 ft aft of the outline's nose point (geometry point 0),
+    on the body x axis.  The paper gives no mode displacement there, so the cockpit
+    load factor has the rigid-body terms only for this vehicle.
+  gust_stations: >-
+    None: the paper gives only the total coefficients (Table 5), so the whole
+    airframe meets a gust at once (uniform).  A wing/tail split would need each
+    of the four modal rows' alpha terms divided between wing and tail, which
+    nothing in the paper constrains, and an invented split would drive exactly the
+    elastic gust response the analysis is meant to judge.  The fore-aft gradient
+    enters through q_g on the pitch-rate terms instead (MIL-F-8785C).
   sensors.cockpit.pitch_rate_mode_slopes: >-
     Not given by the paper: fitted to the C2 full-order gain and complex zeros of
     Table 7 (s4 weakly determined); the C3 column is then predicted, not fitted.

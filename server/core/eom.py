@@ -52,11 +52,11 @@ def thrust_magnitude(throttle, rho, p):
 
 
 # Rows of the force scratch array, shape (N_WORK_ROWS, width): see `scratch`.
-# W_GUST_D_ALPHA, W_GUST_D_BETA are held inputs, not scratch: per-row alpha and
-# beta increments from gust penetration (server.core.wind.stations), set by the
-# caller between steps; zero (no stations) they change nothing, bit for bit.
-W_Q, W_A_ALPHA_DOT, W_A_BETA_DOT, W_TERMS, W_GUST_D_ALPHA, W_GUST_D_BETA = 0, 1, 2, 3, 4, 5
-N_WORK_ROWS = 6
+# W_GUST_D_ALPHA is a held input, not scratch: the per-row alpha increments of
+# gust penetration (server.core.wind.stations), set by the caller between
+# steps; zero (no stations) it changes nothing, bit for bit.
+W_Q, W_A_ALPHA_DOT, W_A_BETA_DOT, W_TERMS, W_GUST_D_ALPHA = 0, 1, 2, 3, 4
+N_WORK_ROWS = 5
 
 
 @dot_kernel
@@ -96,8 +96,8 @@ def static_rate_forces(x, u, p, alpha, beta, airspeed, qbar, n_modes, work):
         q = 0.0
         for j in range(n_terms):
             q += coef[r, j] * z[j]
-        # Gust penetration: the stations' alpha/beta differences from the CG's.
-        q += coef[r, P.COL_ALPHA] * work[W_GUST_D_ALPHA, r] + coef[r, P.COL_BETA] * work[W_GUST_D_BETA, r]
+        # Gust penetration: the stations' alpha differences from the CG's.
+        q += coef[r, P.COL_ALPHA] * work[W_GUST_D_ALPHA, r]
         work[W_Q, r] = qs_area * q
     qs_area_over_v = qs_area * inv_v
     for r in range(n_rows):

@@ -39,6 +39,7 @@ import yaml
 
 from flexflight.server.core.atmosphere import G0, atmosphere
 from flexflight.server.striptheory import coefficients as C
+from flexflight.server.striptheory.stations import gust_station_mapping
 from flexflight.server.striptheory import massprops, quadrature
 from flexflight.server.striptheory.surfaces import Source, SourceError, load_source
 from flexflight.server.vehicle.loader import FORMAT as VEHICLE_FORMAT
@@ -247,9 +248,19 @@ def _vehicle_mapping(source, mass, reference, controls, static, rate, strips) ->
     v["controls"] = raw["controls"]
     v["propulsion"] = raw["propulsion"]
     v["generalized_forces"] = {"columns": columns, "rows": rows}
-    if source.cockpit_point_mass is not None and n_modes:
-        slopes = [float(m.rotation.get(source.cockpit_point_mass, np.zeros(3))[1]) for m in source.modes]
-        v["sensors"] = {"cockpit": {"pitch_rate_mode_slopes": {"value": _round(slopes), "unit": "rad"}}}
+    if source.cockpit_point_mass is not None:
+        pm = next(p for p in source.point_masses if p.name == source.cockpit_point_mass)
+        cockpit = {"position": {"value": _round(pm.position - mass.cg), "unit": "m"}}
+        if n_modes:
+            slopes = [float(m.rotation.get(pm.name, np.zeros(3))[1]) for m in source.modes]
+            dz = [float(m.translation.get(pm.name, np.zeros(3))[2]) for m in source.modes]
+            cockpit["pitch_rate_mode_slopes"] = {"value": _round(slopes), "unit": "rad"}
+            cockpit["mode_displacement_z"] = {"value": _round(dz), "unit": "m"}
+        v["sensors"] = {"cockpit": cockpit}
+    rows_named = ["X", "Y", "Z", "L", "M", "N"] + [f"eta_{i + 1}" for i in range(n_modes)]
+    stations = gust_station_mapping(strips, rows_named, _round)
+    if stations is not None:
+        v["gust_stations"] = stations
     v["flight_condition"] = raw["flight_condition"]
     if raw.get("envelope") is not None:
         v["envelope"] = raw["envelope"]

@@ -16,6 +16,7 @@ import yaml
 from flexflight.server.core.atmosphere import G0
 from flexflight.server.core.params import ROW_NAMES_RIGID
 from flexflight.server.vehicle import units
+from flexflight.server.vehicle.gust_stations import read_gust_stations
 from flexflight.server.vehicle.keyed import KeyedError, KeyedSection, shape_text
 from flexflight.server.vehicle.model import (
     RATE_TERMS_RIGID,
@@ -138,7 +139,8 @@ def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = 
     max_thrust, density_exp, axis, point = _propulsion(top.section("propulsion"))
 
     coef_static, coef_rate = _generalized_forces(top.section("generalized_forces"), n_file_modes, surfaces)
-    slopes = _sensors(top.section("sensors", None), n_file_modes)
+    slopes, cockpit_pos, cockpit_dz = _sensors(top.section("sensors", None), n_file_modes)
+    stations = read_gust_stations(top.section("gust_stations", None), n_file_modes)
 
     fc = top.section("flight_condition")
     altitude = fc.quantity("altitude", "length")
@@ -158,6 +160,8 @@ def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = 
         coef_static = coef_static[:6, :keep_s]
         coef_rate = coef_rate[:6, :5]
         mode_names, omega, zeta, gen_mass, slopes = (), omega[:0], zeta[:0], gen_mass[:0], slopes[:0]
+        cockpit_dz = cockpit_dz[:0] if cockpit_dz is not None else None
+        stations = (stations[0], stations[1][:, :6]) if stations is not None else None
         if geometry is not None and geometry.mode_shapes_m is not None:
             geometry = Geometry(geometry.points_m, geometry.lines, None)
 
@@ -183,6 +187,9 @@ def load_vehicle(path: Path | str = DEFAULT_VEHICLE_PATH, variant: str | None = 
         coef_static=frozen_array(coef_static),
         coef_rate=frozen_array(coef_rate),
         pitch_rate_slopes_rad=frozen_array(slopes),
+        cockpit_position_m=None if cockpit_pos is None else frozen_array(cockpit_pos),
+        cockpit_mode_dz_m=None if cockpit_dz is None else frozen_array(cockpit_dz),
+        gust_stations=None if stations is None else tuple(frozen_array(a) for a in stations),
         altitude_m=altitude,
         mach=mach,
         envelope=envelope,
@@ -342,15 +349,17 @@ def _generalized_forces(sec: Section, n_modes: int, surfaces: list[Control]):
     return coef_static, coef_rate
 
 
-def _sensors(sec: Section | None, n_modes: int) -> np.ndarray:
+def _sensors(sec: Section | None, n_modes: int):
+    """Cockpit: mode slopes, position (m, body, from the CG), z displacement per unit eta (m)."""
     if sec is None:
-        return np.zeros(n_modes)
+        return np.zeros(n_modes), None, None
     cockpit = sec.section("cockpit")
     slopes = cockpit.quantity("pitch_rate_mode_slopes", "angle", (n_modes,), default=np.zeros(n_modes))
-    cockpit.quantity("position", "length", (3,), default=None)
+    position = cockpit.quantity("position", "length", (3,), default=None)
+    dz = cockpit.quantity("mode_displacement_z", "length", (n_modes,), default=None)
     cockpit.finish()
     sec.finish()
-    return np.asarray(slopes, dtype=float)
+    return np.asarray(slopes, dtype=float), position, dz
 
 
 def _envelope(sec: Section | None) -> Envelope:

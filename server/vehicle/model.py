@@ -93,6 +93,9 @@ class Vehicle:
     geometry: Geometry | None = None
     inferred: dict[str, str] = field(default_factory=dict)
     variants: tuple[str, ...] = ()
+    cockpit_position_m: np.ndarray | None = None  # (3,) body axes from the CG
+    cockpit_mode_dz_m: np.ndarray | None = None  # (N,) z displacement at the cockpit per unit eta
+    gust_stations: tuple[np.ndarray, np.ndarray] | None = None  # (x_m (n,), shares (n, 6+N)), vehicle/gust_stations.py
 
     @property
     def n_modes(self) -> int:

@@ -37,6 +37,8 @@ def with_modes(base: Vehicle, n_modes: int, seed: int = 0) -> Vehicle:
         coef_rate=frozen_array(cr),
         pitch_rate_slopes_rad=frozen_array(np.full(n_modes, 0.01)),
         geometry=None,
+        cockpit_mode_dz_m=None,
+        gust_stations=None,
     )
 
 

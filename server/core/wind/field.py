@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from flexflight.server.core.eom import N_WORK_ROWS, W_GUST_D_ALPHA, W_GUST_D_BETA
+from flexflight.server.core.eom import N_WORK_ROWS, W_GUST_D_ALPHA
 from flexflight.server.core.wind import gust as G
 from flexflight.server.core.wind import loop as L
 from flexflight.server.core.wind.stations import buffer_length, check_stations
@@ -43,7 +43,6 @@ class WindField:
             self.wf[L.WF_X_NOSE] = float(np.max(self.st_x))
             self.wf[L.WF_GUST_SPAN] = float(np.max(self.st_x) - min(np.min(self.st_x), 0.0))
         self.st_w = np.zeros(self.st_x.size)
-        self.st_v = np.zeros(self.st_x.size)
         self._off_turbulence()
 
     # -- settings ---------------------------------------------------------
@@ -109,15 +108,14 @@ class WindField:
     # -- stepping ---------------------------------------------------------
     def steps(self, x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds) -> tuple[int, int]:
         return L.steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds,
-                                    self.wf, *self._turb_args, self.st_x, self.st_shares, self.st_buf, self.st_w,
-                                    self.st_v)
+                                    self.wf, *self._turb_args, self.st_x, self.st_shares, self.st_buf, self.st_w)
 
     @staticmethod
     def clear_station_rows(flat_ws: np.ndarray, n_states: int) -> None:
         """Zero the held per-row increments in a flat workspace (layout of server.core.flat)."""
         width = (flat_ws.shape[0] - 6 * n_states) // N_WORK_ROWS
         o = 6 * n_states
-        flat_ws[o + W_GUST_D_ALPHA * width : o + (W_GUST_D_BETA + 1) * width] = 0.0
+        flat_ws[o + W_GUST_D_ALPHA * width : o + (W_GUST_D_ALPHA + 1) * width] = 0.0
 
     def describe(self) -> dict:
         """The settings in use (the reply of P/ctl/wind, the disturbance part of `info`)."""

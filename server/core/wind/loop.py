@@ -7,8 +7,8 @@ Per step, before the actuators and the RK4 step (server.core.flat's order):
      + gust, gust rates = turbulence p_g, q_g, r_g;
      with stations: the CG's wind (air data) is the nose's air x_0 / V ago, each
      station's is (x_0 - x_i) / V ago, and their differences go to the per-row
-     alpha/beta increments (server.core.wind.stations); q_g and r_g are then
-     left out -- the stations resolve the same fore-aft gradient -- and p_g stays.
+     alpha increments (server.core.wind.stations); q_g is then left out -- the
+     stations resolve the same fore-aft gradient -- and p_g, r_g stay.
   4. the values are written into the input vector's wind and gust-rate
      channels (server.core.inputs), held over the step like every input.
 
@@ -23,14 +23,14 @@ import math
 
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
-from flexflight.server.core.eom import W_GUST_D_ALPHA, W_GUST_D_BETA
+from flexflight.server.core.eom import W_GUST_D_ALPHA
 from flexflight.server.core.envelope import violation
 from flexflight.server.core.flat import check_inputs, params_view, workspace_view
 from flexflight.server.core.jit import kernel
 from flexflight.server.core.rk4 import actuate, rk4_step
 from flexflight.server.core.wind.discrete import filter_step
 from flexflight.server.core.wind.gust import one_minus_cos
-from flexflight.server.core.wind.stations import delayed, push
+from flexflight.server.core.wind.stations import delayed, push, row_increments
 
 WF_STEADY = 0  # 3: steady wind, NED, m/s
 WF_TURB_ON = 3
@@ -55,7 +55,7 @@ def _gust_components(wf, s):
 
 
 @kernel
-def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w, st_v,
+def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
                 force_work):
     """Steps 1-4 of the module docstring: refresh u's wind channels (and the station increments)."""
     k = I.wind_index(u.shape[0])
@@ -100,31 +100,20 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
     cg_v = delayed(st_buf, head, d_cg, 1) + gv
     cg_w = delayed(st_buf, head, d_cg, 2) + gw
     for i in range(n_st):
-        d_i = (x0 - st_x[i]) * per_m
-        gv_i, gw_i = _gust_components(wf, wf[WF_GUST_S] - (x0 - st_x[i])) if active else (0.0, 0.0)
-        st_v[i] = delayed(st_buf, head, d_i, 1) + gv_i
-        st_w[i] = delayed(st_buf, head, d_i, 2) + gw_i
-    n_rows = st_shares.shape[1]
-    inv_v = 1.0 / airspeed
-    for r in range(n_rows):
-        da = 0.0
-        db = 0.0
-        for i in range(n_st):
-            da += st_shares[i, r] * (st_w[i] - cg_w)
-            db += st_shares[i, r] * (st_v[i] - cg_v)
-        force_work[W_GUST_D_ALPHA, r] = -da * inv_v
-        force_work[W_GUST_D_BETA, r] = -db * inv_v
+        _, gw_i = _gust_components(wf, wf[WF_GUST_S] - (x0 - st_x[i])) if active else (0.0, 0.0)
+        st_w[i] = delayed(st_buf, head, (x0 - st_x[i]) * per_m, 2) + gw_i
+    row_increments(st_w, cg_w, st_shares, airspeed, force_work[W_GUST_D_ALPHA])
     u[k] = su + cg_u
     u[k + 1] = sv + cg_v
     u[k + 2] = sw + cg_w
     u[g] = tp
     u[g + 1] = 0.0
-    u[g + 2] = 0.0
+    u[g + 2] = tr
 
 
 @kernel
 def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds, wf, tx, tm, sd,
-                       sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w, st_v):
+                       sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w):
     """server.core.flat.steps_checked with the wind refreshed before every step."""
     check_inputs(u_applied, flat_params)
     nc = u_command.shape[0]
@@ -135,7 +124,7 @@ def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat
         for i in range(n_states):
             ws.x_prev[i] = x[i]
         update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf,
-                    st_w, st_v, ws.force_work)
+                    st_w, ws.force_work)
         actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
         rk4_step(x, u_applied, dt, p, ws)
         code = violation(x, env_bounds)

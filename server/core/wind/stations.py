@@ -14,12 +14,13 @@ reference point (the CG, x = 0, delay x_0 / V); each row's alpha and beta
 terms get the stations' difference from it, small-angle:
 
     d_alpha_r = -sum_i S[i, r] (w_g,i - w_g,cg) / V
-    d_beta_r  = -sum_i S[i, r] (v_g,i - v_g,cg) / V
-    Q_r += qbar S_ref (F[r, alpha] d_alpha_r + F[r, beta] d_beta_r)
+    Q_r += qbar S_ref F[r, alpha] d_alpha_r
 
-so with one station, or a uniform gust, nothing changes.  A station's share
-of the beta terms is its share of the alpha terms (the stations describe how
-the lifting surfaces are laid out along x, which both follow).
+so with one station, or a uniform gust, nothing changes.  Shares may be
+negative (a tail's share of a pitching moment); each row's sum to 1.  Only
+the alpha terms are distributed: a lateral gust reaches the beta terms
+through the CG's beta (a fin's share of them is not the same as its share
+of the alpha terms, and the files give only the latter).
 
 Turbulence at the nose is kept in a ring buffer of past steps (`push`) and
 read back at each station's delay with linear interpolation between steps.
@@ -42,7 +43,7 @@ def buffer_length(x_stations: np.ndarray, min_airspeed: float, dt: float) -> int
 
 
 def check_stations(x_stations: np.ndarray, shares: np.ndarray, n_rows: int, where: str = "gust_stations") -> None:
-    """Shapes finite, shares non-negative, each row summing to 1 (or 0 for a row with no stations)."""
+    """Shapes finite, each row's shares summing to 1 (or 0 for a row the stations leave out)."""
     x_stations = np.asarray(x_stations, dtype=float)
     shares = np.asarray(shares, dtype=float)
     if x_stations.ndim != 1 or x_stations.size < 1:
@@ -51,8 +52,6 @@ def check_stations(x_stations: np.ndarray, shares: np.ndarray, n_rows: int, wher
         raise ValueError(f"{where}: shares must be {x_stations.size} stations x {n_rows} rows, got {shares.shape}")
     if not (np.all(np.isfinite(x_stations)) and np.all(np.isfinite(shares))):
         raise ValueError(f"{where}: positions and shares must be finite")
-    if np.any(shares < 0.0):
-        raise ValueError(f"{where}: shares must be >= 0")
     sums = shares.sum(axis=0)
     bad = np.nonzero((np.abs(sums - 1.0) > 1e-6) & (np.abs(sums) > 1e-12))[0]
     if bad.size:
@@ -82,15 +81,12 @@ def delayed(buf, head, delay_steps, comp):
 
 
 @kernel
-def row_increments(w_station, v_station, w_cg, v_cg, shares, airspeed, d_alpha, d_beta):
-    """d_alpha_r, d_beta_r of the module docstring from each station's body w_g, v_g (m/s)."""
+def row_increments(w_station, w_cg, shares, airspeed, d_alpha):
+    """d_alpha_r of the module docstring from each station's body w_g (m/s)."""
     n_st, n_rows = shares.shape
     inv_v = 1.0 / airspeed
     for r in range(n_rows):
         da = 0.0
-        db = 0.0
         for i in range(n_st):
             da += shares[i, r] * (w_station[i] - w_cg)
-            db += shares[i, r] * (v_station[i] - v_cg)
         d_alpha[r] = -da * inv_v
-        d_beta[r] = -db * inv_v
