@@ -320,6 +320,10 @@ class Client:
         """Lockstep (server paused): advance n steps; returns the resulting state."""
         return self.control(P.CONTROL_STEP, {"n": int(n)}, timeout_s)["state"]
 
+    def wind(self, settings: dict[str, Any] | None = None, timeout_s: float | None = None) -> dict[str, Any]:
+        """Set (or with None read) the air: server/wind_request.py; returns the settings in use."""
+        return self.control(P.CONTROL_WIND, settings or {}, timeout_s)["wind"]
+
     # ------------------------------------------------------------ lifetime
     def close(self) -> None:
         for stream in self._streams:

@@ -41,7 +41,8 @@ CONTROL_RESUME = "resume"
 CONTROL_RESET = "reset"
 CONTROL_TRIM = "trim"
 CONTROL_STEP = "step"
-CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+CONTROL_WIND = "wind"  # payload format: server/wind_request.py
+CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_WIND)
 
 # The keys under P every server declares (besides ctl/<control> and pilot/<id>).
 MESSAGE_KEYS = ("state", "cmd", "diag", "event", "info", "alive")
@@ -187,8 +188,10 @@ EVENT_ERROR = "error"
 EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
 EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
 EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
+EVENT_WIND = "wind"  # ctl/wind changed the air (message: the settings in use)
 EVENTS = (EVENT_STARTED, EVENT_STOPPED, EVENT_PAUSED, EVENT_RESUMED, EVENT_RESET, EVENT_TRIMMED, EVENT_DIVERGED,
-          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED)
+          EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED,
+          EVENT_WIND)
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:
@@ -522,6 +525,11 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
             raise ValueError(f"{key} must be a finite number, got {str(value)[:40]}")
         out.append(None if value is None else float(value))
     return out[0], out[1]
+
+
+def parse_control_object(payload: bytes | None) -> dict[str, Any]:
+    """A ctl/* request body as a JSON object (empty means {}); ValueError says what is wrong."""
+    return _parse_control_payload(payload)
 
 
 def _parse_control_payload(payload: bytes | None) -> dict[str, Any]:

@@ -55,6 +55,9 @@ class Simulation:
         stations = vehicle.gust_stations or (None, None)
         self.wind = WindField(vehicle.span_m, self.dt, 6 + self.n_modes, *stations)
         self.reset()
+        # Compile the wind loop now (zero steps), not in the first windy step of a running server.
+        self.wind.steps(self.x, self.u_applied, self.u_command, self._limits, self.dt, 0, self._flat_params,
+                        self._workspace, self._env)
 
     # -- state ------------------------------------------------------------
     def reset(self) -> None:

@@ -15,11 +15,16 @@ import numpy as np
 
 from flexflight.server import protocol as P
 from flexflight.server.core import inputs as I
+from flexflight.server.core import state as S
+from flexflight.server.core.cockpit import elastic_terms
+from flexflight.server.core.wind.field import check_gust
+from flexflight.server.core.wind.turbulence import Turbulence
 from flexflight.server.runtime.inbox import CommandInbox
 from flexflight.server.runtime.pacer import Pacer
 from flexflight.server.runtime.publisher import Publisher
 from flexflight.server.runtime.reports import DIAG_PERIOD_S
 from flexflight.server.runtime.supervisor import Supervisor
+from flexflight.server.wind_request import parse_wind_request
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,7 @@ class Controls:
             P.CONTROL_RESET: self.reset,
             P.CONTROL_TRIM: self.trim,
             P.CONTROL_STEP: self.step,
+            P.CONTROL_WIND: self.wind,
         }
         # For `info`: static, and ~20 kB of JSON for a vehicle with mode shapes (0.5 ms to encode): encoded once,
         # spliced into each reply, so info queries cost the loop no more than before.
@@ -118,6 +124,32 @@ class Controls:
             self.publisher.state()
         return P.reply_ok(steps=done, state=self.publisher.last_state)
 
+    def wind(self, payload: bytes) -> dict[str, Any]:
+        """ctl/wind (server/wind_request.py): validated whole, then applied; `{}` reads the settings."""
+        field = self.sim.wind
+        req = parse_wind_request(P.parse_control_object(payload), field.turbulence_settings)
+        x = self.sim.x
+        altitude = float(-x[S.POS_D])
+        # Designed at the airspeed through the mean air (the new steady wind if this request sets one),
+        # so the same state and request give the same filters whatever the turbulence of the moment.
+        airspeed = field.mean_airspeed(x, req.steady_ned_mps)
+        turb = None
+        if req.turbulence is not None and req.turbulence.model != "off":
+            turb = Turbulence.build(req.turbulence, altitude, airspeed, field.span_m, field.dt)  # may refuse
+        if req.gust is not None:
+            check_gust(req.gust["gradient_m"], req.gust["amplitude_mps"], altitude)
+        if req.steady_ned_mps is not None:
+            field.set_steady(req.steady_ned_mps)
+        if req.turbulence is not None:
+            field.use_turbulence(req.turbulence, turb)
+        if req.gust is not None:
+            field.start_gust(req.gust["gradient_m"], req.gust["amplitude_mps"], req.gust["axis"], altitude)
+        if not field.active:
+            self.sim.calm()
+        if req.steady_ned_mps is not None or req.turbulence is not None or req.gust is not None:
+            self.publisher.event(P.EVENT_WIND, f"wind: {_wind_summary(field)}", force=True)
+        return P.reply_ok(wind=field.describe())
+
     def _restarted(self, kind: str, message: str) -> None:
         notices = self.supervisor.restarted(kind, message)
         self.pacer.anchor()
@@ -165,6 +197,8 @@ class Controls:
             cmd_timeout_s=sup.cmd_timeout_s,
             pilots=sorted(sup.pilots),
             trim_condition=dict(self.trim_condition),
+            disturbance={**self.sim.wind.describe(), "models": WIND_MODELS_TEXT},
+            nz_cockpit=elastic_terms(v),
             keys=self.keys.as_dict(),
             **({"geometry": self.geometry} if geometry else {}),
         )
@@ -174,6 +208,22 @@ class Controls:
         clock = s.clock if s.speed == 1.0 else f"{s.clock} x{s.speed:g}"
         return (f"serving {self.sim.vehicle.name} as {self.keys.base} at {1.0 / self.sim.dt:g} Hz ({clock}), "
                 f"state every {s.publish_every} step(s)")
+
+
+WIND_MODELS_TEXT = (
+    "steady wind (NED) + continuous turbulence, MIL-F-8785C Dryden or von Karman (u, v, w, p_g, q_g, r_g; "
+    "intensities and scale lengths vs altitude; von Karman by a fitted rational filter within 0.3 dB), "
+    "exactly discretized, seeded + one discrete 1-cos gust of 14 CFR 25.341(a); penetration by gust "
+    "stations when the vehicle has them (docs/wind.md); P/ctl/wind sets it")
+
+
+def _wind_summary(field) -> str:
+    d = field.describe()
+    t = d["turbulence"]
+    turb = t["model"] if t["model"] == "off" else f"{t['model']} sigma_w {t['sigma_mps']['w']:.3g} m/s seed {t['seed']}"
+    gust = f", gust H {field.last_gust['gradient_m']:.4g} m U {field.last_gust['amplitude_mps']:.3g} m/s" \
+        if field.gust_active else ""
+    return f"steady {d['steady_ned_mps']} m/s, turbulence {turb}{gust}"
 
 
 def _geometry(vehicle, n_modes: int) -> dict[str, Any] | None:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from flexflight.server.core import state as S
 from flexflight.server.core.eom import N_WORK_ROWS, W_GUST_D_ALPHA
 from flexflight.server.core.wind import gust as G
 from flexflight.server.core.wind import loop as L
@@ -20,6 +21,16 @@ from flexflight.server.core.wind.turbulence import Turbulence, TurbulenceSetting
 
 GUST_AXES = ("vertical", "lateral")
 MIN_AIRSPEED = 10.0  # m/s, sizes the penetration buffer
+
+
+def check_gust(gradient_m: float, amplitude_mps, altitude_m: float) -> float:
+    """The gust's amplitude in m/s (TAS); ValueError for a gradient outside 30..350 ft or a bad amplitude."""
+    G.check_gradient(gradient_m)
+    if amplitude_mps == "design":
+        return G.design_amplitude_tas(gradient_m, altitude_m)
+    if isinstance(amplitude_mps, (int, float)) and not isinstance(amplitude_mps, bool) and math.isfinite(amplitude_mps):
+        return float(amplitude_mps)
+    raise ValueError(f"gust amplitude_mps must be a finite number or \"design\", got {amplitude_mps!r}")
 
 
 class WindField:
@@ -65,12 +76,20 @@ class WindField:
 
     def set_turbulence(self, settings: TurbulenceSettings, altitude_m: float, airspeed_mps: float) -> None:
         """Design the filters at this flight condition (ValueError leaves everything as it was)."""
-        if settings.model == "off":
-            self.turbulence_settings = settings
+        turb = None
+        if settings.model != "off":
+            turb = Turbulence.build(settings, altitude_m, airspeed_mps, self.span_m, self.dt)
+        self.use_turbulence(settings, turb)
+
+    def use_turbulence(self, settings: TurbulenceSettings, turb: Turbulence | None) -> None:
+        """Switch to already designed filters (None with model "off")."""
+        self.turbulence_settings = settings
+        self.st_buf[:] = 0.0  # a restarted sequence must not see the old one's history
+        self.wf[L.WF_HEAD] = 0.0
+        if turb is None:
             self._off_turbulence()
             return
-        turb = Turbulence.build(settings, altitude_m, airspeed_mps, self.span_m, self.dt)
-        self.turbulence_settings, self.turbulence = settings, turb
+        self.turbulence = turb
         self._turb_args = (turb.x, *turb.kernel_args(), turb.y)
         self.wf[L.WF_TURB_ON] = 1.0
 
@@ -83,16 +102,9 @@ class WindField:
 
     def start_gust(self, gradient_m: float, amplitude_mps, axis: str, altitude_m: float) -> dict:
         """A 1-cos gust entering at the nose on the next step; amplitude 'design' = 25.341(a) U_ds."""
-        G.check_gradient(gradient_m)
         if axis not in GUST_AXES:
             raise ValueError(f"gust axis must be one of {', '.join(GUST_AXES)}, got {axis!r}")
-        if amplitude_mps == "design":
-            amp = G.design_amplitude_tas(gradient_m, altitude_m)
-        elif isinstance(amplitude_mps, (int, float)) and not isinstance(amplitude_mps, bool) \
-                and math.isfinite(amplitude_mps):
-            amp = float(amplitude_mps)
-        else:
-            raise ValueError(f"gust amplitude_mps must be a finite number or \"design\", got {amplitude_mps!r}")
+        amp = check_gust(gradient_m, amplitude_mps, altitude_m)
         wf = self.wf
         wf[L.WF_GUST_S], wf[L.WF_GUST_H], wf[L.WF_GUST_U] = 0.0, gradient_m, amp
         wf[L.WF_GUST_AXIS] = GUST_AXES.index(axis)
@@ -103,12 +115,23 @@ class WindField:
 
     @property
     def gust_active(self) -> bool:
-        return self.wf[L.WF_GUST_ACTIVE] != 0.0
+        return bool(self.wf[L.WF_GUST_ACTIVE] != 0.0)
 
     # -- stepping ---------------------------------------------------------
     def steps(self, x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds) -> tuple[int, int]:
         return L.steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds,
                                     self.wf, *self._turb_args, self.st_x, self.st_shares, self.st_buf, self.st_w)
+
+    def mean_airspeed(self, x: np.ndarray, steady_ned_mps=None) -> float:
+        """Airspeed through the air mass without turbulence and gust (the filters' design speed):
+        |v_body - C_bn steady_ned|, so it does not depend on the turbulence of the moment."""
+        steady = self.steady_ned_mps if steady_ned_mps is None else np.asarray(steady_ned_mps, dtype=float)
+        phi, theta, psi = x[S.EULER]
+        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+        c_nb = np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+                         [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+                         [-st, sf * ct, cf * ct]])
+        return float(np.linalg.norm(x[S.VEL] - c_nb.T @ steady))
 
     @staticmethod
     def clear_station_rows(flat_ws: np.ndarray, n_states: int) -> None:
