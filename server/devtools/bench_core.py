@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from flexflight.server.core import flat
+from flexflight.server.devtools.bench_wind import print_turbulence, turbulence_figures
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, load_vehicle
 from flexflight.server.vehicle.synthetic import with_modes
@@ -150,6 +151,7 @@ def figures(args: argparse.Namespace) -> dict:
     out = {"machine_before": machine(), "steps": args.steps, "repeat": args.repeat}
     out["b1"] = vehicle_figures(Simulation(b1), args.steps, args.repeat)
     out["modes_50"] = vehicle_figures(Simulation(with_modes(b1, 50)), max(args.steps // 10, 10_000), args.repeat)
+    out["b1_turbulence"] = turbulence_figures(b1, args.steps, args.repeat)
     out["compile"] = compile_seconds() if args.compile else None
     out["machine_after"] = machine()
     return out
@@ -166,6 +168,7 @@ def _print_table(f: dict) -> None:
         print(f"{'':26s} Simulation.step(1)      : {v['us_per_step_python']:12.2f} us/step")
         print(f"{'':26s} server loop step_once   : {v['us_per_step_server']:12.2f} us/step  (state encoded)")
     print(f"ratio B-1 / 50-mode (jitted loop)                  : {f['b1']['steps_per_s'] / f['modes_50']['steps_per_s']:12.1f}")
+    print_turbulence(f["b1_turbulence"])
     c = f["compile"]
     if c is None:
         return

@@ -70,15 +70,18 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
         wf[WF_GUST_S] += airspeed * dt
         if wf[WF_GUST_S] - wf[WF_GUST_SPAN] > 2.0 * wf[WF_GUST_H]:
             wf[WF_GUST_ACTIVE] = 0.0
-    # Steady wind, NED -> body (transpose of the navigation matrix in eom).
-    phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    sth, cth = math.sin(theta), math.cos(theta)
-    spsi, cpsi = math.sin(psi), math.cos(psi)
+    # Steady wind, NED -> body (transpose of the navigation matrix in eom); six sines cost
+    # a tenth of a step, so skipped in a calm mean wind.
+    su = sv = sw = 0.0
     n_, e_, d_ = wf[WF_STEADY], wf[WF_STEADY + 1], wf[WF_STEADY + 2]
-    su = cth * cpsi * n_ + cth * spsi * e_ - sth * d_
-    sv = (sphi * sth * cpsi - cphi * spsi) * n_ + (sphi * sth * spsi + cphi * cpsi) * e_ + sphi * cth * d_
-    sw = (cphi * sth * cpsi + sphi * spsi) * n_ + (cphi * sth * spsi - sphi * cpsi) * e_ + cphi * cth * d_
+    if n_ != 0.0 or e_ != 0.0 or d_ != 0.0:
+        phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        sth, cth = math.sin(theta), math.cos(theta)
+        spsi, cpsi = math.sin(psi), math.cos(psi)
+        su = cth * cpsi * n_ + cth * spsi * e_ - sth * d_
+        sv = (sphi * sth * cpsi - cphi * spsi) * n_ + (sphi * sth * spsi + cphi * cpsi) * e_ + sphi * cth * d_
+        sw = (cphi * sth * cpsi + sphi * spsi) * n_ + (cphi * sth * spsi - sphi * cpsi) * e_ + cphi * cth * d_
     n_st = st_x.shape[0]
     active = wf[WF_GUST_ACTIVE] != 0.0
     if n_st == 0:
