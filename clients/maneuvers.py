@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexflight.clients.maneuver_wind import parse_wind_events
 from flexflight.server.vehicle.keyed import KeyedError
 from flexflight.server.vehicle.strict_yaml import located, read_yaml
 from flexflight.server.vehicle.units import si_value
@@ -110,6 +111,7 @@ class Maneuver:
     segments: list[Segment]
     source: str = ""
     notes: list[str] = field(default_factory=list)
+    wind: list = field(default_factory=list)  # clients.maneuver_wind.WindEvent, by time
 
     @property
     def duration_s(self) -> float:
@@ -178,7 +180,7 @@ _OPTIONAL = {"spacing", "from"}
 def parse(data: dict, source: str = "<maneuver>") -> Maneuver:
     if not isinstance(data, dict):
         raise ManeuverError(f"{source}: expected a mapping with 'segments'")
-    unknown = set(data) - {"name", "clock", "command_rate", "settle", "segments", "description"}
+    unknown = set(data) - {"name", "clock", "command_rate", "settle", "segments", "description", "wind"}
     if unknown:
         raise ManeuverError(f"{located(source, data, sorted(unknown)[0])}: unknown keys {sorted(unknown)}")
     clock = data.get("clock", "lockstep")
@@ -233,6 +235,11 @@ def parse(data: dict, source: str = "<maneuver>") -> Maneuver:
         segments.append(Segment(**kw))
         t += kw["duration_s"]
     m = Maneuver(str(data.get("name", Path(source).stem)), clock, rate, segments, source)
+    if "wind" in data:
+        try:
+            m.wind = parse_wind_events(data["wind"], f"{located(source, data, 'wind')}: wind", _time)
+        except ValueError as e:
+            raise ManeuverError(str(e)) from None
     if m.duration_s > MAX_DURATION_S:
         raise ManeuverError(f"{source}: total duration {m.duration_s:g} s exceeds {MAX_DURATION_S:g} s")
     return m

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from flexflight.clients import maneuvers as M
+from flexflight.clients.maneuver_wind import WindSchedule
 from flexflight.clients.connection import add_connection_arguments
 from flexflight.server.vehicle.shipped import maneuver_path
 
@@ -91,6 +92,7 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
         f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}")
     wall0 = time.monotonic()
+    run.wind = WindSchedule(maneuver.wind)
     try:
         if clock == "lockstep":
             _fly_lockstep(client, run, dt, states)
@@ -100,6 +102,7 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
         run.stopped = "interrupted"
     finally:
         client.send_command(**run.trim)  # controls back to trim whatever happened
+        run.wind.finish(client)
         run.wall_s = time.monotonic() - wall0
         _collect(run, states, run.states[-1]["seq"] if clock == "lockstep" else None)
         if clock == "lockstep" and was_running:
@@ -120,6 +123,7 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
     n_cmds = math.ceil(m.duration_s / (per_cmd * dt) - 1e-9)
     for i in range(n_cmds):
         tau = i * per_cmd * dt
+        run.wind.due(client, tau)
         cmd = run.command_at(tau)
         cmd_id = client.send_command(**cmd)
         run.cmd_tau.append(tau)
@@ -147,6 +151,7 @@ def _fly_realtime(client, run: Run, states) -> None:
         if latest.get("status") == "diverged":
             run.stopped = f"diverged at t={latest['t']:.3f} s"
             return
+        run.wind.due(client, tau)
         cmd = run.command_at(tau + period / 2)  # centre of the hold interval
         client.send_command(**cmd)
         run.cmd_tau.append(tau)
