@@ -23,6 +23,7 @@ Entity layout (one entity per vector, SI units as published):
     rates/body             [p, q, r] rad/s
     position/ned           [north, east, down] m
     velocity/body          [u, v, w] m/s
+    wind/ned               [north, east, down] m/s, the air at the CG (steady + turbulence + gust)
     sensors/<name>         every numeric field of ``sensors`` (q_cockpit_radps, nz_g, ...)
     controls/<name>        every numeric field of ``controls`` (elevator_rad, throttle)
     modes/eta, modes/eta_dot   N series each
@@ -63,7 +64,9 @@ _ARRAYS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("rates/body", "omega_body_radps", ("p [rad/s]", "q [rad/s]", "r [rad/s]")),
     ("position/ned", "pos_ned_m", ("north [m]", "east [m]", "down [m]")),
     ("velocity/body", "vel_body_mps", ("u [m/s]", "v [m/s]", "w [m/s]")),
+    ("wind/ned", "wind_ned_mps", ("wind north [m/s]", "wind east [m/s]", "wind down [m/s]")),
 )
+_STILL_AIR = (0.0, 0.0, 0.0)  # servers older than the wind field: still air
 
 # Sensor and control series the protocol names (others get the entity name, default colours).
 _NAMED_SERIES = (
@@ -398,7 +401,7 @@ class StateLogger:
             for entity, fields, _ in _VECTORS:
                 self._put(entity, i, [state[f] for f in fields])
             for entity, field, _ in _ARRAYS:
-                self._put(entity, i, state[field])
+                self._put(entity, i, state.get(field, _STILL_AIR) if field == "wind_ned_mps" else state[field])
             for group in ("sensors", "controls"):
                 for key, v in (state.get(group) or {}).items():
                     if isinstance(v, (int, float)) and not isinstance(v, bool):
