@@ -103,3 +103,15 @@ def test_same_seed_lockstep_runs_are_bit_identical(server_process):
         assert without_seq(sa) == without_seq(sb) == without_seq(sc)
     assert run_a[-1]["wind_ned_mps"] != [0.0, 0.0, 0.0]
     assert other["wind_ned_mps"] != run_a[0]["wind_ned_mps"]
+
+
+def test_pilot_turbulence_key_cycles_severity(windy):
+    from flexflight.clients.turbulence_switch import cycle_turbulence
+
+    with windy.client() as c:
+        c.wind({"turbulence": {"model": "off"}})
+        lines = [cycle_turbulence(c) for _ in range(4)]
+        assert [line.split()[1] for line in lines] == ["light", "moderate", "severe", "off"]
+        sig = [float(line.split("sigma_w ")[1].split()[0]) for line in lines[:3]]
+        assert sig[0] < sig[1] < sig[2]  # MIL-F-8785C: 1e-2 < 1e-3 < 1e-5 probability of exceedance
+        assert c.wind()["turbulence"]["model"] == "off"
