@@ -168,6 +168,8 @@ class Simulation:
     # -- outputs ----------------------------------------------------------
     def outputs(self) -> np.ndarray:
         """Air data and sensors in the order of server.core.state.OUTPUTS."""
+        # the outputs see the same gust-penetration increments the last step flew with
+        self._force_work[eom.W_GUST_D_ALPHA] = self.wind.station_rows(self._workspace, self.x.size)
         eom.outputs(self.x, self.u_applied, self._params, self._out, self._xdot, self._force_work)
         return self._out
 

@@ -7,8 +7,8 @@ per-row alpha increments of gust penetration:
 
     wind_body_mps.u, wind_body_mps.w   air at the CG (air data), m/s
     gust_rate_radps.q                   q_g (uniform airframes only), rad/s
-    station.<i>                          w_g at gust station i (minus the CG's), m/s:
-                                         d alpha_r = -S[i, r] (w_i - w_cg) / V
+    station.<i>                          w_g at gust station i, m/s:
+                                         d alpha_r = -sum_i S[i, r] (w_i - w_cg) / V
 
 Outputs: nz_g, nz_cockpit_g (server.core.cockpit, differentiated through the
 same x_dot), q_cockpit_radps, eta.<i>.
@@ -17,8 +17,9 @@ Frequency response to vertical turbulence met at the nose, w_0(j w)
 (penetration as transport delays, Taylor's frozen field):
 
     H_y(j w) = G_y,cg(j w) e^{-j w x_0 / V} + sum_i G_y,i(j w) e^{-j w (x_0 - x_i) / V}
-               [ + G_y,q(j w) H_qw(j w) e^{-j w x_0 / V}    uniform airframe: q_g from w_g,
-                 H_qw = -(j w / V) / (1 + 4 b j w / (pi V))  (server.core.wind.spectra) ]
+               [ + G_y,q(j w) H_qw(j w)    uniform airframe: q_g from w_g,
+                 H_qw = -(j w / V) / (1 + 4 b j w / (pi V)) in turbulence (server.core.wind.spectra),
+                 H_qw = -j w / V for a discrete gust (its plain gradient) ]
 
 Reduced models (Eqs. 56-57) reduce each SISO path G_y,k the way Table 7
 reduces q/delta: partial fractions, keeping the rigid-like poles.
@@ -90,8 +91,8 @@ def gust_linear_model(vehicle: Vehicle, trim_result: TrimResult, relative_step: 
             u[rate.start + 1] += d[2]
             work[eom.W_GUST_D_ALPHA, :] = 0.0
         else:
-            w_st = d[2:]
-            work[eom.W_GUST_D_ALPHA, : 6 + n] = -(shares.T @ (w_st - 0.0)) / airspeed
+            # as the loop does: each station's difference from the CG's air (server.core.wind.stations)
+            work[eom.W_GUST_D_ALPHA, : 6 + n] = -(shares.T @ (d[2:] - d[1])) / airspeed
         eom.outputs(x, u, params, y, xdot, work)
         nzc = nz_cockpit_g(x, xdot, y[S.OUT_NZ], vehicle.cockpit_position_m, vehicle.cockpit_mode_dz_m, g)
         outs = np.concatenate([[y[S.OUT_NZ], nzc, y[S.OUT_Q_COCKPIT]], x[S.eta_slice(n)]])
@@ -151,13 +152,17 @@ def _path_response(model: GustModel, output: str, inp: str, reduction: str, omeg
     return out
 
 
-def vertical_response(model: GustModel, output: str, omega: np.ndarray, reduction: str = "full") -> np.ndarray:
-    """H_y(j w) per m/s of vertical gust (positive down, body w) met at the nose; see the module docstring."""
+def vertical_response(model: GustModel, output: str, omega: np.ndarray, reduction: str = "full",
+                      turbulence: bool = True) -> np.ndarray:
+    """H_y(j w) per m/s of vertical gust (positive down, body w) met at the nose; see the module docstring.
+
+    turbulence=False: a discrete gust, whose q_g on a uniform airframe is the plain gradient -jw/V
+    (the simulator's loop does the same, server.core.wind.loop)."""
     v = model.airspeed_mps
     jw = 1j * omega
     h = _path_response(model, output, "wind_body_mps.w", reduction, omega) * np.exp(-jw * model.x_nose_m / v)
     if model.uniform:
-        h_qw = -(jw / v) / (1 + 4 * model.span_m * jw / (np.pi * v))
+        h_qw = -(jw / v) / ((1 + 4 * model.span_m * jw / (np.pi * v)) if turbulence else 1.0)
         h = h + _path_response(model, output, "gust_rate_radps.q", reduction, omega) * h_qw
     for i, xi in enumerate(model.station_x_m):
         h = h + _path_response(model, output, f"station.{i + 1}", reduction, omega) * np.exp(

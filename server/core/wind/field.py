@@ -140,6 +140,13 @@ class WindField:
         o = 6 * n_states
         flat_ws[o + W_GUST_D_ALPHA * width : o + (W_GUST_D_ALPHA + 1) * width] = 0.0
 
+    @staticmethod
+    def station_rows(flat_ws: np.ndarray, n_states: int) -> np.ndarray:
+        """View of the held per-row alpha increments in a flat workspace (for the output function)."""
+        width = (flat_ws.shape[0] - 6 * n_states) // N_WORK_ROWS
+        o = 6 * n_states
+        return flat_ws[o + W_GUST_D_ALPHA * width : o + (W_GUST_D_ALPHA + 1) * width]
+
     def describe(self) -> dict:
         """The settings in use (the reply of P/ctl/wind, the disturbance part of `info`)."""
         turb = self.turbulence.describe() if self.turbulence is not None else {"model": "off"}

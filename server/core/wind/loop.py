@@ -4,7 +4,9 @@ Per step, before the actuators and the RK4 step (server.core.flat's order):
   1. turbulence filter step (server.core.wind.discrete) -> the air at the nose;
   2. the 1-cos gust advances by the distance flown relative to the air, s += V dt;
   3. uniform airframe (no stations): wind_body = C_bn steady_ned + turbulence
-     + gust, gust rates = turbulence p_g, q_g, r_g;
+     + gust, gust rates = turbulence p_g, q_g, r_g plus the discrete gust's own
+     gradient (q_g = -dw_g/dx, r_g = dv_g/dx, not lagged: the lag of
+     MIL-F-8785C's q_g filter is a spectral fit for turbulence);
      with stations: the CG's wind (air data) is the nose's air x_0 / V ago, each
      station's is (x_0 - x_i) / V ago, and their differences go to the per-row
      alpha increments (server.core.wind.stations); q_g is then left out -- the
@@ -55,6 +57,19 @@ def _gust_components(wf, s):
 
 
 @kernel
+def _gust_gradient(wf, s):
+    """(dv_g/dx, dw_g/dx) of the 1-cos gust along body x at the reference point: a point x ahead
+    is s + x into the gust, so d/dx = d/ds = (U/2)(pi/H) sin(pi s/H) inside it."""
+    h = wf[WF_GUST_H]
+    if s < 0.0 or s > 2.0 * h:
+        return 0.0, 0.0
+    d = 0.5 * wf[WF_GUST_U] * math.pi / h * math.sin(math.pi * s / h)
+    if wf[WF_GUST_AXIS] == 0.0:
+        return 0.0, -d
+    return d, 0.0
+
+
+@kernel
 def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
                 force_work):
     """Steps 1-4 of the module docstring: refresh u's wind channels (and the station increments)."""
@@ -86,12 +101,14 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
     active = wf[WF_GUST_ACTIVE] != 0.0
     if n_st == 0:
         gv, gw = _gust_components(wf, wf[WF_GUST_S]) if active else (0.0, 0.0)
+        dv, dw = _gust_gradient(wf, wf[WF_GUST_S]) if active else (0.0, 0.0)
         u[k] = su + tu
         u[k + 1] = sv + tv + gv
         u[k + 2] = sw + tw + gw
+        # uniform airframe: the gust's fore-aft gradient as air rotation, q_g = -dw_g/dx, r_g = dv_g/dx
         u[g] = tp
-        u[g + 1] = tq
-        u[g + 2] = tr
+        u[g + 1] = tq - dw
+        u[g + 2] = tr + dv
         return
     head = push(st_buf, int(wf[WF_HEAD]), tu, tv, tw)
     wf[WF_HEAD] = head
