@@ -32,7 +32,7 @@ def test_each_station_meets_the_gust_its_distance_over_v_later(glider):
     x_st = sim.wind.st_x
     assert x_st.size >= 2 and x_st.min() < -4.0  # wing and tail stations
     v = sim.outputs()[S.OUT_AIRSPEED]
-    sim.wind.start_gust(H, U, "vertical", sim.outputs()[S.OUT_ALT])
+    sim.wind.start_gust(H, U, "vertical", sim.outputs()[S.OUT_ALT], sim.outputs()[S.OUT_AIRSPEED])
     first = {}
     for k in range(1, 400):
         sim.step(1)
@@ -50,7 +50,7 @@ def test_each_station_meets_the_gust_its_distance_over_v_later(glider):
 def test_nonlinear_one_minus_cos_response_matches_the_linear_model(glider):
     sim = Simulation(glider)
     y0 = sim.outputs().copy()
-    sim.wind.start_gust(H, U, "vertical", y0[S.OUT_ALT])
+    sim.wind.start_gust(H, U, "vertical", y0[S.OUT_ALT], y0[S.OUT_AIRSPEED])
     n = 3000
     nz = np.zeros(n)
     for k in range(n):
@@ -63,7 +63,7 @@ def test_nonlinear_one_minus_cos_response_matches_the_linear_model(glider):
     s = model.airspeed_mps * t
     w = -0.5 * U * (1 - np.cos(np.pi * s / H)) * (s <= 2 * H)
     omega = 2 * np.pi * np.fft.rfftfreq(m, dt)
-    lin = np.fft.irfft(np.fft.rfft(w) * vertical_response(model, "nz_g", np.maximum(omega, 1e-9), turbulence=False), m)
+    lin = np.fft.irfft(np.fft.rfft(w) * vertical_response(model, "nz_g", np.maximum(omega, 1e-9)), m)
     lin = lin[1 : n + 1]  # the state after step k+1 sees the air sampled at the start of each step
     peak = np.max(np.abs(lin))
     assert peak > 0.01  # a visible response
@@ -76,7 +76,7 @@ def test_uniform_airframe_one_minus_cos_matches_the_linear_model():
     sim = Simulation(b1)
     y0 = sim.outputs().copy()
     h, u = 30.0, 0.5
-    sim.wind.start_gust(h, u, "vertical", y0[S.OUT_ALT])
+    sim.wind.start_gust(h, u, "vertical", y0[S.OUT_ALT], y0[S.OUT_AIRSPEED])
     n = 3000
     q = np.zeros(n)
     for k in range(n):
@@ -87,6 +87,6 @@ def test_uniform_airframe_one_minus_cos_matches_the_linear_model():
     s = model.airspeed_mps * np.arange(m) * dt
     w = -0.5 * u * (1 - np.cos(np.pi * s / h)) * (s <= 2 * h)
     omega = 2 * np.pi * np.fft.rfftfreq(m, dt)
-    resp = vertical_response(model, "q_cockpit_radps", np.maximum(omega, 1e-9), turbulence=False)
+    resp = vertical_response(model, "q_cockpit_radps", np.maximum(omega, 1e-9))
     lin = np.fft.irfft(np.fft.rfft(w) * resp, m)[1 : n + 1]
     assert np.max(np.abs(q - lin)) < 0.01 * np.max(np.abs(lin))

@@ -80,7 +80,9 @@ def test_gust_starts_at_the_next_step_and_ends(windy):
         u_ds = w["gust"]["last"]["amplitude_mps"]
         downs = [c.step(20)["wind_ned_mps"][2] for _ in range(40)]  # 0.8 s: the gust is 60 m long
         assert min(downs) == pytest.approx(-u_ds, rel=0.05)  # an up-gust, peak U_ds
-        assert downs[-1] == 0.0 and not c.wind()["gust"]["active"]
+        assert downs[-1] == 0.0
+        c.step(3000)  # the lagged gust rates (uniform airframe) die out too, then the gust is over
+        assert not c.wind()["gust"]["active"]
 
 
 def _turbulent_run(client):

@@ -75,7 +75,7 @@ def one_minus_cos_peak(model: GustModel, output: str, gradient_m: float, amplitu
     s = model.airspeed_mps * t
     w = -0.5 * amplitude_mps * (1 - np.cos(np.pi * s / gradient_m)) * (s <= 2 * gradient_m)
     omega = 2 * np.pi * np.fft.rfftfreq(n, DT_S)
-    h = vertical_response(model, output, np.maximum(omega, 1e-9), reduction, turbulence=False)
+    h = vertical_response(model, output, np.maximum(omega, 1e-9), reduction)
     y = np.fft.irfft(np.fft.rfft(w) * h, n)
     settle = t < T_WINDOW_S / 4  # the peak is early; the tail of the window would show wrap-around
     return float(np.max(np.abs(y[settle])))

@@ -17,9 +17,8 @@ Frequency response to vertical turbulence met at the nose, w_0(j w)
 (penetration as transport delays, Taylor's frozen field):
 
     H_y(j w) = G_y,cg(j w) e^{-j w x_0 / V} + sum_i G_y,i(j w) e^{-j w (x_0 - x_i) / V}
-               [ + G_y,q(j w) H_qw(j w)    uniform airframe: q_g from w_g,
-                 H_qw = -(j w / V) / (1 + 4 b j w / (pi V)) in turbulence (server.core.wind.spectra),
-                 H_qw = -j w / V for a discrete gust (its plain gradient) ]
+               [ + G_y,q(j w) H_qw(j w)    uniform airframe: q_g from w_g (turbulence and discrete gusts),
+                 H_qw = -(j w / V) / (1 + 4 b j w / (pi V))  (server.core.wind.spectra) ]
 
 Reduced models (Eqs. 56-57) reduce each SISO path G_y,k the way Table 7
 reduces q/delta: partial fractions, keeping the rigid-like poles.
@@ -152,17 +151,14 @@ def _path_response(model: GustModel, output: str, inp: str, reduction: str, omeg
     return out
 
 
-def vertical_response(model: GustModel, output: str, omega: np.ndarray, reduction: str = "full",
-                      turbulence: bool = True) -> np.ndarray:
+def vertical_response(model: GustModel, output: str, omega: np.ndarray, reduction: str = "full") -> np.ndarray:
     """H_y(j w) per m/s of vertical gust (positive down, body w) met at the nose; see the module docstring.
-
-    turbulence=False: a discrete gust, whose q_g on a uniform airframe is the plain gradient -jw/V
-    (the simulator's loop does the same, server.core.wind.loop)."""
+    The same for turbulence and a discrete gust (the simulator lags both gradients alike)."""
     v = model.airspeed_mps
     jw = 1j * omega
     h = _path_response(model, output, "wind_body_mps.w", reduction, omega) * np.exp(-jw * model.x_nose_m / v)
     if model.uniform:
-        h_qw = -(jw / v) / ((1 + 4 * model.span_m * jw / (np.pi * v)) if turbulence else 1.0)
+        h_qw = -(jw / v) / (1 + 4 * model.span_m * jw / (np.pi * v))
         h = h + _path_response(model, output, "gust_rate_radps.q", reduction, omega) * h_qw
     for i, xi in enumerate(model.station_x_m):
         h = h + _path_response(model, output, f"station.{i + 1}", reduction, omega) * np.exp(

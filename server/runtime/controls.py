@@ -143,7 +143,7 @@ class Controls:
         if req.turbulence is not None:
             field.use_turbulence(req.turbulence, turb)
         if req.gust is not None:
-            field.start_gust(req.gust["gradient_m"], req.gust["amplitude_mps"], req.gust["axis"], altitude)
+            field.start_gust(req.gust["gradient_m"], req.gust["amplitude_mps"], req.gust["axis"], altitude, airspeed)
         if not field.active:
             self.sim.calm()
         if req.steady_ned_mps is not None or req.turbulence is not None or req.gust is not None:

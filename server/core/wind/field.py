@@ -100,14 +100,20 @@ class WindField:
                            np.zeros(0, np.int64), np.zeros(7, np.int64), np.zeros(6, np.uint64), np.zeros(1),
                            np.zeros(6))
 
-    def start_gust(self, gradient_m: float, amplitude_mps, axis: str, altitude_m: float) -> dict:
-        """A 1-cos gust entering at the nose on the next step; amplitude 'design' = 25.341(a) U_ds."""
+    def start_gust(self, gradient_m: float, amplitude_mps, axis: str, altitude_m: float,
+                   airspeed_mps: float = 200.0) -> dict:
+        """A 1-cos gust entering at the nose on the next step; amplitude 'design' = 25.341(a) U_ds.
+        airspeed_mps sets the lags of a uniform airframe's gust rates (server.core.wind.loop)."""
         if axis not in GUST_AXES:
             raise ValueError(f"gust axis must be one of {', '.join(GUST_AXES)}, got {axis!r}")
         amp = check_gust(gradient_m, amplitude_mps, altitude_m)
         wf = self.wf
         wf[L.WF_GUST_S], wf[L.WF_GUST_H], wf[L.WF_GUST_U] = 0.0, gradient_m, amp
         wf[L.WF_GUST_AXIS] = GUST_AXES.index(axis)
+        v = max(float(airspeed_mps), 1.0)
+        wf[L.WF_A_Q] = math.exp(-self.dt * math.pi * v / (4.0 * self.span_m))
+        wf[L.WF_A_R] = math.exp(-self.dt * math.pi * v / (3.0 * self.span_m))
+        wf[L.WF_Q_LAG] = wf[L.WF_R_LAG] = 0.0
         wf[L.WF_GUST_ACTIVE] = 1.0
         self.last_gust = {"gradient_m": float(gradient_m), "amplitude_mps": amp, "axis": axis,
                           "design": amplitude_mps == "design"}

@@ -5,8 +5,10 @@ Per step, before the actuators and the RK4 step (server.core.flat's order):
   2. the 1-cos gust advances by the distance flown relative to the air, s += V dt;
   3. uniform airframe (no stations): wind_body = C_bn steady_ned + turbulence
      + gust, gust rates = turbulence p_g, q_g, r_g plus the discrete gust's own
-     gradient (q_g = -dw_g/dx, r_g = dv_g/dx, not lagged: the lag of
-     MIL-F-8785C's q_g filter is a spectral fit for turbulence);
+     gradient (q_g = -dw_g/dx, r_g = dv_g/dx) through the same lags as the
+     turbulence's, 1/(1 + 4b s/(pi V)) and 1/(1 + 3b s/(pi V)): a uniform
+     airframe feels the gradient averaged over itself, and without the lag a
+     30 ft gust's raw gradient (~2 rad/s on the B-1) would pitch it absurdly;
      with stations: the CG's wind (air data) is the nose's air x_0 / V ago, each
      station's is (x_0 - x_i) / V ago, and their differences go to the per-row
      alpha increments (server.core.wind.stations); q_g is then left out -- the
@@ -44,7 +46,9 @@ WF_GUST_AXIS = 8  # 0 vertical, 1 lateral
 WF_X_NOSE = 9  # m, foremost station
 WF_HEAD = 10  # ring-buffer head
 WF_GUST_SPAN = 11  # m from the nose to the last station (the gust is over when it has passed it)
-N_WF = 12
+WF_Q_LAG, WF_R_LAG = 12, 13  # the discrete gust's lagged q_g, r_g (uniform airframe)
+WF_A_Q, WF_A_R = 14, 15  # their per-step decay exp(-dt / tau), tau = 4b/(pi V), 3b/(pi V)
+N_WF = 16
 
 
 @kernel
@@ -83,8 +87,11 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
         tu, tv, tw, tp, tq, tr = ty[0], ty[1], ty[2], ty[3], ty[4], ty[5]
     if wf[WF_GUST_ACTIVE] != 0.0:
         wf[WF_GUST_S] += airspeed * dt
-        if wf[WF_GUST_S] - wf[WF_GUST_SPAN] > 2.0 * wf[WF_GUST_H]:
+        if wf[WF_GUST_S] - wf[WF_GUST_SPAN] > 2.0 * wf[WF_GUST_H] and (
+                abs(wf[WF_Q_LAG]) < 1e-9 and abs(wf[WF_R_LAG]) < 1e-9):  # and its lagged rates have died out
             wf[WF_GUST_ACTIVE] = 0.0
+            wf[WF_Q_LAG] = 0.0
+            wf[WF_R_LAG] = 0.0
     # Steady wind, NED -> body (transpose of the navigation matrix in eom); six sines cost
     # a tenth of a step, so skipped in a calm mean wind.
     su = sv = sw = 0.0
@@ -105,10 +112,13 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
         u[k] = su + tu
         u[k + 1] = sv + tv + gv
         u[k + 2] = sw + tw + gw
-        # uniform airframe: the gust's fore-aft gradient as air rotation, q_g = -dw_g/dx, r_g = dv_g/dx
+        # uniform airframe: the gust's fore-aft gradient as air rotation, q_g = -dw_g/dx, r_g = dv_g/dx,
+        # through MIL-F-8785C's lags (exact for a held input): the airframe averages the gradient.
+        wf[WF_Q_LAG] = wf[WF_A_Q] * wf[WF_Q_LAG] + (1.0 - wf[WF_A_Q]) * (-dw)
+        wf[WF_R_LAG] = wf[WF_A_R] * wf[WF_R_LAG] + (1.0 - wf[WF_A_R]) * dv
         u[g] = tp
-        u[g + 1] = tq - dw
-        u[g + 2] = tr + dv
+        u[g + 1] = tq + wf[WF_Q_LAG]
+        u[g + 2] = tr + wf[WF_R_LAG]
         return
     head = push(st_buf, int(wf[WF_HEAD]), tu, tv, tw)
     wf[WF_HEAD] = head
