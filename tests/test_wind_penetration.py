@@ -90,3 +90,20 @@ def test_uniform_airframe_one_minus_cos_matches_the_linear_model():
     resp = vertical_response(model, "q_cockpit_radps", np.maximum(omega, 1e-9))
     lin = np.fft.irfft(np.fft.rfft(w) * resp, m)[1 : n + 1]
     assert np.max(np.abs(q - lin)) < 0.01 * np.max(np.abs(lin))
+
+
+def test_long_gust_stations_agree_with_the_uniform_airframe(glider):
+    """Physics, not self-consistency: for the longest gust of 25.341 (350 ft, 16 airplane lengths) the
+    stations and the uniform airframe with MIL-F-8785C's q_g describe the same quasi-steady limit,
+    so their n_z peaks agree (measured: 1.3 %); at 30 ft they differ by 14 % (penetration matters)."""
+    import dataclasses
+
+    from flexflight.server.analysis.gust import one_minus_cos_peak
+    from flexflight.server.analysis.trim import trim
+
+    tr = trim(glider)
+    stations = gust_linear_model(glider, tr)
+    uniform = gust_linear_model(dataclasses.replace(glider, gust_stations=None), tr)
+    h = 350 * 0.3048
+    a, b = (one_minus_cos_peak(m, "nz_g", h, 1.0, "full") for m in (stations, uniform))
+    assert abs(a / b - 1) < 0.03, (a, b)

@@ -116,3 +116,33 @@ doublet switching early:
   file: clients/maneuvers.py
   replace: ["np.where(x < self.duration_s / 2, a, -a)", "np.where(x < self.duration_s / 2.2, a, -a)"]
   tests: tests/test_maneuver_signals.py
+
+Dryden v/w spectrum zero at T instead of sqrt(3) T:
+  file: server/core/wind/spectra.py
+  replace: ["_tf(sig * np.sqrt(t / np.pi) * np.array([np.sqrt(3.0) * t, 1.0])", "_tf(sig * np.sqrt(t / np.pi) * np.array([t, 1.0])"]
+  tests: tests/test_wind_turbulence.py::test_welch_spectrum_follows_the_analytic_spectrum
+
+1-cos gust of half the regulation's length:
+  file: server/core/wind/gust.py
+  replace: ["return 0.5 * amplitude * (1.0 - math.cos(math.pi * s / gradient))", "return 0.5 * amplitude * (1.0 - math.cos(2.0 * math.pi * s / gradient))"]
+  tests: tests/test_wind_gust.py::test_shape_amplitude_and_length
+
+gust reaches every station at once:
+  file: server/core/wind/loop.py
+  replace: ["_, gw_i = _gust_components(wf, wf[WF_GUST_S] - (x0 - st_x[i])) if active else (0.0, 0.0)", "_, gw_i = _gust_components(wf, wf[WF_GUST_S]) if active else (0.0, 0.0)"]
+  tests: tests/test_wind_penetration.py::test_each_station_meets_the_gust_its_distance_over_v_later
+
+gust-penetration increment with the wrong sign:
+  file: server/core/eom.py
+  replace: ["q += coef[r, P.COL_ALPHA] * work[W_GUST_D_ALPHA, r]", "q -= coef[r, P.COL_ALPHA] * work[W_GUST_D_ALPHA, r]"]
+  tests: tests/test_wind_penetration.py::test_long_gust_stations_agree_with_the_uniform_airframe
+
+uniform airframe loses the gust gradient q_g:
+  file: server/core/wind/loop.py
+  replace: ["u[g + 1] = tq + wf[WF_Q_LAG]", "u[g + 1] = tq"]
+  tests: tests/test_wind_penetration.py::test_uniform_airframe_one_minus_cos_matches_the_linear_model
+
+Dryden u filter variance doubled:
+  file: server/core/wind/spectra.py
+  replace: ["hu = _tf([su * np.sqrt(2 * tu / np.pi)], [tu, 1.0])", "hu = _tf([su * np.sqrt(4 * tu / np.pi)], [tu, 1.0])"]
+  tests: tests/test_wind_turbulence.py::test_variance_is_sigma_squared
