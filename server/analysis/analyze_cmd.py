@@ -16,6 +16,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "are Table 7's); --variant picks the exported model's variant")
     parser.add_argument("--json", type=Path, metavar="PATH", help="also write the Table 7 models (poles, zeros, gain) as JSON")
     parser.add_argument("--plots", type=Path, metavar="DIR", help="draw Figs. 6 and 7 as PNG files in DIR")
+    parser.add_argument("--gust", action="store_true",
+                        help="gust response instead of Table 7: RMS per sigma_w in Dryden and von Karman "
+                             "turbulence and 1-cos peaks vs gradient, every variant and model (docs/wind.md); "
+                             "--json and --plots then write those")
     exp = parser.add_argument_group("linear model export")
     exp.add_argument("-o", "--out", "--export", dest="export", type=Path, metavar="MODEL.npz|MODEL.json",
                      help="write A, B, C, D with signal names, units and the trim point")
@@ -69,8 +73,30 @@ def _export(args, say) -> None:
           f"{sys.ninputs} inputs, {sys.noutputs} outputs")
 
 
+def _gust(args, say) -> None:
+    from flexflight.server.analysis import gust
+
+    vehicle = args.vehicle or gust.DEFAULT_VEHICLE_PATH
+    say("trimming and linearizing every variant with its gust inputs")
+    results = gust.compute(vehicle)
+    print(gust.report(results))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"gust": [r.to_json() for r in results]}, indent=2) + "\n")
+        print(f"\nwrote {args.json}")
+    if args.plots:
+        from flexflight.server.analysis.gust_plots import write_gust_figures
+
+        say("drawing the gust figures")
+        for path in write_gust_figures(results, args.plots):
+            print(f"wrote {path}")
+
+
 def run(args: argparse.Namespace) -> int:
     say = Progress(args)
+    if args.gust:
+        _gust(args, say)
+        return 0
     table_asked = args.json or args.plots or not args.export
     if table_asked:
         _table7(args, say)

@@ -42,10 +42,11 @@ CONTROL_RESUME = "resume"
 CONTROL_RESET = "reset"
 CONTROL_TRIM = "trim"
 CONTROL_STEP = "step"
+CONTROL_WIND = "wind"  # payload format: server/wind_request.py
 CONTROL_AUTHORITY = "authority"  # take / give back command authority (server/authority.py)
-CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_AUTHORITY)
+CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_AUTHORITY, CONTROL_WIND)
 # The control requests that change the flight: only the authority holder's are served while someone holds it.
-FLIGHT_CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP)
+FLIGHT_CONTROLS = (CONTROL_PAUSE, CONTROL_RESUME, CONTROL_RESET, CONTROL_TRIM, CONTROL_STEP, CONTROL_WIND)
 SRC = "src"  # the commander id a command or control request carries (command authority)
 
 # The keys under P every server declares (besides ctl/<control> and pilot/<id>).
@@ -208,10 +209,11 @@ EVENT_ERROR = "error"
 EVENT_PILOT = "pilot"  # a pilot station's liveliness token came or went
 EVENT_FALLBACK = "fallback"  # entered the fallback (message says why)
 EVENT_FALLBACK_CLEARED = "fallback_cleared"  # a valid command ended the fallback
+EVENT_WIND = "wind"  # ctl/wind changed the air (message: the settings in use)
 EVENT_AUTHORITY = "authority"  # command authority changed hands (`holder`, `previous`)
 EVENTS = (EVENT_STARTED, EVENT_STOPPED, EVENT_PAUSED, EVENT_RESUMED, EVENT_RESET, EVENT_TRIMMED, EVENT_DIVERGED,
           EVENT_OVERRUN, EVENT_CMD_REJECTED, EVENT_ERROR, EVENT_PILOT, EVENT_FALLBACK, EVENT_FALLBACK_CLEARED,
-          EVENT_AUTHORITY)
+          EVENT_AUTHORITY, EVENT_WIND)
 
 
 def reply_ok(**fields: Any) -> dict[str, Any]:

@@ -284,6 +284,11 @@ def parse_trim_request(payload: bytes | None) -> tuple[float | None, float | Non
     return out[0], out[1]
 
 
+def parse_control_object(payload: bytes | None) -> dict[str, Any]:
+    """A ctl/* request body as a JSON object (empty means {}); ValueError says what is wrong."""
+    return _parse_control_payload(payload)
+
+
 def _parse_control_payload(payload: bytes | None, keep_src: bool = False) -> dict[str, Any]:
     """A ctl/* request body (empty means {}); ValueError says what is wrong.
 
