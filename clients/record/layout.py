@@ -11,6 +11,7 @@ units), so a field added there shows up here or fails loudly at import:
     rates/body             [p, q, r] rad/s
     position/ned           [north, east, down] m
     velocity/body          [u, v, w] m/s
+    wind/ned               [north, east, down] m/s, the air at the CG (steady + turbulence + gust)
     sensors/<name>         every numeric field of ``sensors`` (q_cockpit_radps, nz_g, ...)
     controls/<name>        every numeric field of ``controls`` (elevator_rad, throttle)
     modes/eta, modes/eta_dot   N series each
@@ -81,6 +82,11 @@ VECTORS = _air_data_vectors()
 ARRAYS = tuple(
     (_GROUP_ENTITY[g], g, tuple(_label(c, unit) for c in comps)) for g, comps, unit in S.RIGID_GROUPS
 )
+# Snapshot fields beside the state groups (server/sim.py), with the value older servers imply.
+EXTRA_ARRAYS = (("wind/ned", "wind_ned_mps", ("wind north [m/s]", "wind east [m/s]", "wind down [m/s]")),)
+ARRAYS = ARRAYS + EXTRA_ARRAYS
+ARRAY_DEFAULTS = {"wind_ned_mps": (0.0, 0.0, 0.0)}  # servers older than the wind field: still air
+
 # Sensor and control series with names (others get the entity name).
 NAMED_SERIES = tuple(
     (f"sensors/{name}", _label(name, S.OUTPUT_UNITS[name])) for name in ("q_cockpit_radps", "nz_g")

@@ -27,7 +27,7 @@ import rerun as rr
 
 from flexflight.clients.record.columns import (
     Pending, RowBuffer, elastic_columns, euler_to_quat_xyzw, numeric_items, scalars_column, send, sim_times)
-from flexflight.clients.record.layout import ARRAYS, NAMED_SERIES, TIMELINE, VECTORS, Outline
+from flexflight.clients.record.layout import ARRAY_DEFAULTS, ARRAYS, NAMED_SERIES, TIMELINE, VECTORS, Outline
 
 
 class StateLogger:
@@ -189,7 +189,7 @@ class StateLogger:
             for entity, fields, _ in VECTORS:
                 self._put(entity, i, [state[f] for f in fields])
             for entity, field, _ in ARRAYS:
-                self._put(entity, i, state[field])
+                self._put(entity, i, state[field] if field not in ARRAY_DEFAULTS else state.get(field, ARRAY_DEFAULTS[field]))
             for group in ("sensors", "controls"):
                 for key, v in (state.get(group) or {}).items():
                     if isinstance(v, (int, float)) and not isinstance(v, bool):

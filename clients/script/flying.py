@@ -16,6 +16,7 @@ import socket
 import time
 
 from flexflight.clients import maneuvers as M
+from flexflight.clients.maneuver_wind import WindSchedule
 from flexflight.clients.client import ClientError, ControlError
 from flexflight.clients.runner import RunError
 
@@ -104,6 +105,7 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say)
         f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}"
         + (f"; command authority held by {run.authority['role']} {run.authority['src']}" if run.authority else ""))
     wall0 = time.monotonic()
+    run.wind = WindSchedule(maneuver.wind)
     try:
         if clock == "lockstep":
             _fly_lockstep(client, run, dt, states)
@@ -113,6 +115,10 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say)
         run.stopped = "interrupted"
     finally:
         client.send_command(**run.trim)  # controls back to trim whatever happened (refused if no longer ours)
+        try:
+            run.wind.finish(client)  # still air again if the maneuver changed it
+        except ControlError as e:
+            say(f"could not restore still air: {e}")
         run.wall_s = time.monotonic() - wall0
         _collect(run, states, run.states[-1]["seq"] if clock == "lockstep" else None)
         if clock == "lockstep" and was_running:
@@ -140,6 +146,7 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
     atomic = "step_cmd" in run.features
     for i in range(n_cmds):
         tau = i * per_cmd * dt
+        run.wind.due(client, tau)
         cmd = run.command_at(tau)
         run.cmd_tau.append(tau)
         run.cmd_values.append(cmd)
@@ -195,6 +202,7 @@ def _fly_realtime(client, run: Run, states) -> None:
             return
         if _authority_lost(client, run, latest):
             return
+        run.wind.due(client, tau)
         cmd = run.command_at(tau + period / 2)  # centre of the hold interval
         client.send_command(**cmd)
         run.cmd_tau.append(tau)
