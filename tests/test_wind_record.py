@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from flexflight.clients.rerun_log import entity_paths, read_scalars
+from flexflight.clients.record.rrdfile import entity_paths, read_scalars
 from tests.test_record_log import make_state, record
 
 
