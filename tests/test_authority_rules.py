@@ -57,3 +57,21 @@ def test_malformed_requests(obj, what):
     with pytest.raises(AuthorityError, match=what):
         parse_request(obj)
     assert parse_request({}) == ("query", None, None)
+
+
+def test_a_null_holder_keeps_states_on_the_fast_encoder(monkeypatch):
+    """`authority: null` is legitimate: it must not send every state through the slow checking encoder."""
+    import math
+
+    from flexflight.server import protocol as P
+
+    snap = {"t": 0.1, "alpha_rad": 0.01, "eta": [0.1]}
+    calls = []
+    real = P.encode
+    monkeypatch.setattr(P, "encode", lambda msg: calls.append(1) or real(msg))
+    for holder in (None, {"src": "doublet", "role": "script"}):
+        msg = P.state_message(1, P.STATUS_RUNNING, None, 1.0, snap, holder)
+        assert P.decode(P.encode_state(msg)) == msg
+    assert calls == []
+    with __import__("pytest").raises(P.NonFiniteError):  # a NaN still takes the checking path and is refused
+        P.encode_state(P.state_message(1, P.STATUS_RUNNING, None, 1.0, {**snap, "alpha_rad": math.nan}))

@@ -299,14 +299,18 @@ def encode_state(msg: dict[str, Any]) -> bytes:
     """`encode` for the per-step state message, with orjson (~10x the stdlib encoder's speed).
 
     orjson writes NaN/inf as null instead of failing, so any null beyond the
-    legitimate `cmd_id: null` sends the message through `encode`, which names
+    legitimate ones (NULLABLE_STATE_FIELDS) sends the message through `encode`, which names
     the non-finite field (or, if the null was a real None, encodes it right).
     Both encoders write the shortest round-trip float repr: same values.
     """
     out = orjson.dumps(msg)
-    if out.count(b"null") != (msg.get("cmd_id", 0) is None):
+    if out.count(b"null") != sum(msg.get(k, 0) is None for k in NULLABLE_STATE_FIELDS):
         return encode(msg)
     return out
+
+
+# Envelope fields whose null is legitimate (any other null in a state is a non-finite value orjson wrote).
+NULLABLE_STATE_FIELDS = ("cmd_id", "authority")
 
 
 def decode(payload: bytes | str) -> Any:
