@@ -46,7 +46,7 @@ import orjson
 os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd::file_sink=error")
 os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
 
-from flexflight.clients import rerun_log  # noqa: E402 - after RUST_LOG
+from flexflight.clients import record_web, rerun_log  # noqa: E402 - after RUST_LOG
 from flexflight.clients.connection import add_connection_arguments  # noqa: E402
 from flexflight.server.cliopts import quantity  # noqa: E402
 
@@ -68,6 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="write only the write-ahead file, no archive with footer (--repair adds one later)")
     out.add_argument("--repair", metavar="KILLED.rrd",
                      help="rewrite a killed recording (no footer) as a complete file at --out, then exit")
+    record_web.add_arguments(parser)
     what = parser.add_argument_group("what to record")
     what.add_argument("--vehicle", metavar="NAME|FILE", help="shipped vehicle or vehicle YAML for the 3D outline (default: from the server)")
     what.add_argument("--exaggerate", type=float, default=5.0,
@@ -262,7 +263,11 @@ class _Outputs:
             sinks.append(rr.GrpcSink(DEFAULT_VIEWER_URL))
         elif args.viewer_url:
             sinks.append(rr.GrpcSink(args.viewer_url))
+        web = record_web.sink(args)
+        if web is not None:
+            sinks.append(web)
         self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        self.web_url = record_web.start_viewer(args) if web is not None else None
         if args.out and not args.no_footer:
             try:
                 self.archive_file = _ArchiveFile(args.out)
@@ -295,7 +300,7 @@ class _Outputs:
 
 def _close_timeout(args) -> float:
     """How long the final flush waits for the sinks: the file's durability matters, a viewer must not stall us."""
-    viewer = bool(args.spawn or args.viewer_url)
+    viewer = bool(args.spawn or args.viewer_url or args.serve_web)
     if args.out:
         return 1.0 if viewer else 10.0
     return 0.5
@@ -318,8 +323,10 @@ def run(args) -> int:
         return guard("record", repair)
 
     def before() -> None:
-        if not (args.out or args.spawn or args.viewer_url):
-            raise UsageError("give --out FILE.rrd, --spawn or --viewer-url")
+        if not (args.out or args.spawn or args.viewer_url or args.serve_web):
+            raise UsageError("give --out FILE.rrd, --spawn, --viewer-url or --serve-web")
+        if record_web.check(args):
+            raise UsageError(record_web.check(args))
         if args.out:
             output_path(args.out, "recording")
 
@@ -346,6 +353,9 @@ def _record(args, client, info, say, stop) -> int:
     states = _StateQueue(client.session, keys.state, args.max_queue)
     streams = [client.subscribe(key, callback=lambda m, k=kind: inbox.put(k, m))
                for kind, key in (("diag", keys.diag), ("event", keys.event))]
+    if outputs.web_url:
+        print(f"flexflight record: web viewer {outputs.web_url} (gRPC {record_web.grpc_url(args)}, buffer "
+              f"{args.server_memory_limit})", flush=True)
     say(f"recording {keys.base} -> {args.out or ''}{' (viewer)' if args.spawn or args.viewer_url else ''}; "
         f"scalars at full rate, flush every {args.flush_ms:g} ms; 3D pose 50 Hz, trail 10 Hz, bars 10 Hz"
         + (f"; elastic outline x{args.exaggerate:g}" if has_shapes else "; outline drawn rigid (no mode shapes)"

@@ -32,11 +32,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("flexflight.server.devtools.bench_core", "benchmark the jitted RK4 core (prints figures)"),
     "serve": ("flexflight.server.serve_cmd", "run the real-time simulation server over zenoh"),
     "bench-server": ("flexflight.server.devtools.bench_server", "benchmark the running server loop over zenoh (prints figures)"),
-    "pilot": ("flexflight.clients.pilot", "pilot station: joystick/keyboard to commands"),
+    "pilot": ("flexflight.clients.pilot", "pilot station: PFD, joystick/keyboard/pilot model, pitch tasks and scores"),
+    "fgfs": ("flexflight.clients.fgfs", "FlightGear out-the-window view: native-fdm packets from the state stream"),
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
     "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
+    "ensemble": ("flexflight.server.ensemble.ensemble_cmd", "run a study file's ensemble of members on all cores or Dask"),
+    "sweep": ("flexflight.server.ensemble.sweep_cmd", "flexibility sweep: poles, Bode family and doublet responses vs stiffness"),
     "gen-secure-config": ("flexflight.server.gen_secure_config", "write zenoh configs for serve --secure with fresh credentials"),
 }
 

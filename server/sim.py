@@ -15,6 +15,9 @@ from flexflight.server.core import envelope as E
 from flexflight.server.core import eom, flat
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
+from flexflight.server.core.cockpit import nz_cockpit_g
+from flexflight.server.core.params import S_GRAVITY
+from flexflight.server.core.wind.field import WindField
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
 
 
@@ -48,7 +51,13 @@ class Simulation:
         self._actuated = I.actuated_slice(n_act)
         self._wind = I.wind_slice(n_act)
         self._gust_rate = I.gust_rate_slice(n_act)
+        # The air mass (steady wind, turbulence, gusts); while active it owns the wind channels.
+        stations = vehicle.gust_stations or (None, None)
+        self.wind = WindField(vehicle.span_m, self.dt, 6 + self.n_modes, *stations)
         self.reset()
+        # Compile the wind loop now (zero steps), not in the first windy step of a running server.
+        self.wind.steps(self.x, self.u_applied, self.u_command, self._limits, self.dt, 0, self._flat_params,
+                        self._workspace, self._env)
 
     # -- state ------------------------------------------------------------
     def reset(self) -> None:
@@ -108,6 +117,27 @@ class Simulation:
                 raise ValueError(f"{name} must be {sl.stop - sl.start} finite numbers, got {value!r}")
             self.u_applied[sl] = arr
 
+    def calm(self) -> None:
+        """Zero the wind and gust-rate channels and the gust-penetration increments (still air)."""
+        self.u_applied[self._wind] = 0.0
+        self.u_applied[self._gust_rate] = 0.0
+        self.wind.clear_station_rows(self._workspace, self.x.size)
+
+    def nz_cockpit_g(self) -> float:
+        """Load factor at the pilot's station (server.core.cockpit); call after outputs()."""
+        v = self.vehicle
+        return nz_cockpit_g(self.x, self._xdot, float(self._out[S.OUT_NZ]), v.cockpit_position_m,
+                            v.cockpit_mode_dz_m, float(self._params.scalars[S_GRAVITY]))
+
+    def wind_ned_mps(self) -> np.ndarray:
+        """The air's velocity at the CG relative to the ground, NED (C_nb wind_body)."""
+        phi, theta, psi = self.x[S.EULER]
+        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+        c_nb = np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+                         [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+                         [-st, sf * ct, cf * ct]])
+        return c_nb @ self.u_applied[self._wind]
+
     @property
     def wind_body_mps(self) -> np.ndarray:
         return self.u_applied[self._wind]
@@ -121,8 +151,14 @@ class Simulation:
         """Advance up to n steps; returns the number done (fewer if the run diverged)."""
         if self.diverged_reason is not None or n <= 0:
             return 0
-        done, code = flat.steps_checked(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
-                                        self._flat_params, self._workspace, self._env)
+        if self.wind.active:
+            done, code = self.wind.steps(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
+                                         self._flat_params, self._workspace, self._env)
+            if not self.wind.active:
+                self.calm()
+        else:
+            done, code = flat.steps_checked(self.x, self.u_applied, self.u_command, self._limits, self.dt, n,
+                                            self._flat_params, self._workspace, self._env)
         self.step_count += done
         self.t = self.step_count * self.dt  # no accumulated round-off from adding dt
         if code != E.OK:
@@ -132,6 +168,8 @@ class Simulation:
     # -- outputs ----------------------------------------------------------
     def outputs(self) -> np.ndarray:
         """Air data and sensors in the order of server.core.state.OUTPUTS."""
+        # the outputs see the same gust-penetration increments the last step flew with
+        self._force_work[eom.W_GUST_D_ALPHA] = self.wind.station_rows(self._workspace, self.x.size)
         eom.outputs(self.x, self.u_applied, self._params, self._out, self._xdot, self._force_work)
         return self._out
 
@@ -144,7 +182,9 @@ class Simulation:
         for name, i in _AIR_DATA:
             snap[name] = float(y[i])
         snap["sensors"] = {name: float(y[i]) for name, i in _SENSORS}
+        snap["sensors"]["nz_cockpit_g"] = self.nz_cockpit_g()
         snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
+        snap["wind_ned_mps"] = self.wind_ned_mps().tolist()
         return snap
 
     def fields(self) -> list[dict]:
@@ -154,6 +194,8 @@ class Simulation:
             out.append({"name": name, "unit": unit, "size": sl.stop - sl.start, "components": list(comps)})
         out += [{"name": name, "unit": S.OUTPUT_UNITS[name], "size": 1} for name, _ in _AIR_DATA]
         out += [{"name": f"sensors.{name}", "unit": S.OUTPUT_UNITS[name], "size": 1} for name, _ in _SENSORS]
+        out.append({"name": "sensors.nz_cockpit_g", "unit": "1", "size": 1})
+        out.append({"name": "wind_ned_mps", "unit": "m/s", "size": 3, "components": ["north", "east", "down"]})
         for c in self.vehicle.controls:
             out.append({"name": f"controls.{c.wire_name}", "unit": I.channel_unit(c.kind),
                         "size": 1, "min": c.min, "max": c.max, "rate_limit": c.rate_limit})

@@ -16,7 +16,7 @@ import pytest
 from flexflight.server import cli
 from flexflight.server.cliopts import Progress, parse_quantity
 from flexflight.server.vehicle.shipped import maneuver_path, vehicle_path
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 VERBS = sorted(cli._available())
 
@@ -41,6 +41,10 @@ def test_bare_command_prints_help_and_version_is_the_package_version():
     assert unknown.returncode == 2
     assert unknown.stderr.startswith("flexflight: ") and unknown.stderr.count("\n") == 1, unknown.stderr
     assert "invalid choice: 'fly-me'" in unknown.stderr
+
+
+def test_every_command_module_is_there():
+    assert set(cli._available()) == set(cli.COMMANDS)  # a moved module would silently drop its verb
 
 
 def test_every_verb_documents_the_conventions_and_has_quiet():

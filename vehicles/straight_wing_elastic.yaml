@@ -1,6 +1,6 @@
 # GENERATED FILE -- do not edit: edit the source and rebuild with
 #   flexflight build-vehicle vehicles/sources/straight_wing_elastic.yaml -o vehicles/straight_wing_elastic.yaml
-# Source: vehicles/sources/straight_wing_elastic.yaml (sha256 8d4cf435d7a79daf)
+# Source: vehicles/sources/straight_wing_elastic.yaml (sha256 a80ee9d18d043757)
 # Generalized forces: aerodynamic strip theory of Waszak & Schmidt (1988), Eqs. 42-54 and
 # Table 2, summed with composite Simpson (non-uniform, Cartwright end correction), 4th order, in the
 # normalisation of server/core/params.py (see server/striptheory/coefficients.py).
@@ -111,9 +111,25 @@ generalized_forces:
     eta_6: [0.01917482, -0.8901151, 0.0, -0.01652078, 0.0, 0.0, 0.00757525, 0.0, -0.01964454, 0.0, 0.0, 1.525663, -0.05466834, 0.0, 0.0, 0.1892175, 0.0, 0.7382798, 0.0, -0.3288415, 0.0, 0.0, -0.07209092]
 sensors:
   cockpit:
+    position:
+      value: [0.08601036, 0.0, 0.0]
+      unit: m
     pitch_rate_mode_slopes:
       value: [-0.006711777, 0.0, 0.003962688, 0.0, 0.0, 0.009782772]
       unit: rad
+    mode_displacement_z:
+      value: [0.09250304, 0.0, -0.05916766, 0.0, 0.0, 0.001550919]
+      unit: m
+gust_stations:
+  x:
+    value: [0.2813229, 0.2485104, 0.2156979, -4.36399]
+    unit: m
+  shares:
+    Z: [0.1727517, 0.6526173, 0.09597314, 0.07865787]
+    M: [-0.4390183, -1.48046, -0.1880876, 3.107566]
+    eta_1: [-0.0699736, 0.6977742, 0.395507, -0.02330765]
+    eta_3: [-0.03428355, 1.511103, -0.4523633, -0.02445633]
+    eta_6: [0.02730975, 0.8053835, 0.1424738, 0.02483293]
 flight_condition:
   altitude: 1000 m
   mach: 0.1
