@@ -1,4 +1,4 @@
-"""`flexflight instructor`: the instructor station -- take command authority from anyone, reset, trim, pause.
+"""`flexflight instructor`: the instructor station -- take command authority from anyone, reset, trim, pause, wind.
 
     flexflight instructor                                # type commands: take, reset, trim 3000 0.7, release ...
     flexflight instructor --do "take; trim 3000 0.7; wait 60; release"
@@ -14,6 +14,10 @@ Commands (one per line, or `;`-separated with --do):
     take | release | status        command authority
     pause | resume | reset          the simulation (refused while someone else holds authority)
     trim [ALTITUDE_M [MACH]]        re-trim there and reset to it
+    wind                            show the air the airplane flies through (ctl/wind)
+    wind steady N E D               steady wind, NED m/s (the air's velocity)
+    wind turbulence SEVERITY|off [MODEL]   light, moderate, severe (MIL-F-8785C); dryden (default) or von_karman
+    wind gust H_M [AMPLITUDE_MPS]   one 1-cos vertical gust of gradient H (default amplitude: the design gust)
     wait SECONDS                    keep holding (for --do)
     quit
 """
@@ -29,7 +33,8 @@ import time
 
 from flexflight.clients.connection import add_connection_arguments
 
-HELP = "commands: take, release, status, pause, resume, reset, trim [ALT_M [MACH]], wait S, quit"
+HELP = ("commands: take, release, status, pause, resume, reset, trim [ALT_M [MACH]], "
+        "wind [steady N E D | turbulence SEVERITY|off [MODEL] | gust H_M [AMPLITUDE]], wait S, quit")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -82,6 +87,12 @@ class Station:
                 t = self.client.trim(alt, mach)["trim"]
                 print(f"trim: {t['altitude_m']:g} m, Mach {t['mach']:g}, alpha {t['alpha_rad'] * 57.2957795:.3f} deg",
                       flush=True)
+            elif verb == "wind":
+                w = self.client.control("wind", wind_request(rest))["wind"]
+                t = w.get("turbulence") or {}
+                print(f"wind: steady {w.get('steady_ned_mps')} m/s NED, turbulence {t.get('model', 'off')}"
+                      f"{' ' + str(t.get('severity')) if t.get('model') not in (None, 'off') else ''}, "
+                      f"gust {'active' if (w.get('gust') or {}).get('active') else 'none'}", flush=True)
             else:
                 print(f"unknown command {verb!r}; {HELP}", flush=True)
         except ControlError as e:
@@ -97,6 +108,25 @@ class Station:
                 self.client.authority("release", timeout_s=2.0)
             except Exception:  # noqa: BLE001 - gone already, or taken by another instructor
                 pass
+
+
+def wind_request(words: list[str]) -> dict:
+    """`wind ...` words -> a ctl/wind payload ({} reads the settings); ValueError/IndexError if malformed."""
+    if not words:
+        return {}
+    what, rest = words[0].lower(), words[1:]
+    if what == "steady":
+        if len(rest) != 3:
+            raise ValueError("wind steady N E D")
+        return {"steady_ned_mps": [float(v) for v in rest]}
+    if what == "turbulence":
+        if rest[0].lower() == "off":
+            return {"turbulence": {"model": "off"}}
+        return {"turbulence": {"model": rest[1] if len(rest) > 1 else "dryden", "severity": rest[0].lower()}}
+    if what == "gust":
+        amplitude = float(rest[1]) if len(rest) > 1 else "design"
+        return {"gust": {"gradient_m": float(rest[0]), "amplitude_mps": amplitude, "axis": "vertical"}}
+    raise ValueError(f"wind {what}: expected steady, turbulence or gust")
 
 
 def _holder(h) -> str:

@@ -36,7 +36,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fgfs": ("flexflight.clients.fgfs", "FlightGear out-the-window view: native-fdm packets from the state stream"),
     "script": ("flexflight.clients.script", "fly a scripted maneuver file against a server"),
     "record": ("flexflight.clients.record", "record a server's stream to a Rerun recording"),
-    "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause"),
+    "instructor": ("flexflight.clients.instructor", "instructor station: take command authority, reset, trim, pause, wind"),
     "build-vehicle": ("flexflight.server.striptheory.build_cmd", "build a vehicle file from strip theory and mode shapes"),
     "ensemble": ("flexflight.server.ensemble.ensemble_cmd", "run a study file's ensemble of members on all cores or Dask"),
     "sweep": ("flexflight.server.ensemble.sweep_cmd", "flexibility sweep: poles, Bode family and doublet responses vs stiffness"),

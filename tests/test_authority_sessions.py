@@ -255,3 +255,18 @@ def test_authority_under_secure(tmp_path):
                 pilot.authority("release")
     finally:
         handle.stop()
+
+
+def test_instructor_sets_the_wind(server_process):
+    from flexflight.clients.instructor import wind_request
+
+    assert wind_request(["gust", "50"]) == {"gust": {"gradient_m": 50.0, "amplitude_mps": "design", "axis": "vertical"}}
+    assert wind_request(["turbulence", "Moderate", "von_karman"]) == \
+        {"turbulence": {"model": "von_karman", "severity": "moderate"}}
+    srv = server_process(name="authwind")
+    p = ff("instructor", *srv.cli_args(), "--id", "teacher", "--do", "take; wind steady 0 5 0; wind bogus; release")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "wind: steady [0.0, 5.0, 0.0] m/s NED" in p.stdout and "wind: bad arguments" in p.stdout, p.stdout
+    with srv.client() as c:
+        assert c.control("wind")["wind"]["steady_ned_mps"] == [0.0, 5.0, 0.0]
+        assert c.authority()["holder"] is None  # given back at the end of --do
