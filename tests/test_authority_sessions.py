@@ -98,6 +98,7 @@ def test_pilot_and_script_together(server_process, tmp_path):
     assert set(both["authority"]) == {f"script {both['authority'][0].split(' ', 1)[1]}"}
     refused = after["cmds_rejected"][P.REJECT_NO_AUTHORITY] - before["cmds_rejected"][P.REJECT_NO_AUTHORITY]
     assert refused >= 10, (before["cmds_rejected"], after["cmds_rejected"])
+    print(f"pilot station's commands refused during the script's run: {refused} (no_authority)")
     assert "authority: script" in shown + out
     # given back at the end of the run: the station's commands apply again
     with srv.client() as c:
