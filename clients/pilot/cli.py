@@ -213,7 +213,7 @@ def run(args) -> int:
         finally:
             station.close()
 
-    return run_client("pilot", args, body, before=before)
+    return run_client("pilot", args, body, before=before, watch_server=True)
 
 
 def _make_station(args, client, mapping, inject, size, task, params):

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from flexflight.clients import maneuvers as M
 from flexflight.clients.connection import add_connection_arguments
+from flexflight.server.vehicle.shipped import maneuver_path
 from flexflight.clients.runner import EXIT_INTERRUPTED, EXIT_OK, EXIT_STOPPED, UsageError, output_path, run_client, say_error
 from flexflight.clients.script.flying import Run, fly
 from flexflight.clients.script.freqresp import analytic_response, bode_plot, estimate_frequency_response
@@ -81,4 +82,4 @@ def run(args) -> int:
             return EXIT_INTERRUPTED
         return EXIT_OK if result.stopped is None else EXIT_STOPPED
 
-    return run_client("script", args, body, interrupt=True, before=before)
+    return run_client("script", args, body, interrupt=True, before=before, watch_server=True)
