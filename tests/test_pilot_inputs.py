@@ -62,3 +62,14 @@ def test_cooper_harper_keys(station, key, rating):
     _post(pygame.KEYDOWN, key=key, mod=0, unicode="", scancode=0)
     station.pump()
     assert tr.rated() and tr.result["cooper_harper"] == rating and not station.quit
+
+
+def test_u_key_steps_the_servers_turbulence(station):
+    levels = []
+    for _ in range(4):  # off -> light -> moderate -> severe -> off
+        _post(pygame.KEYDOWN, key=pygame.K_u, mod=0, unicode="u", scancode=0)
+        station.pump()
+        levels.append(station.client.wind()["turbulence"])
+    assert [t.get("severity") if t["model"] != "off" else "off" for t in levels] == ["light", "moderate", "severe", "off"]
+    assert levels[2]["sigma_mps"]["w"] > levels[0]["sigma_mps"]["w"] > 0.0  # the server's intensities, not the key's
+    assert station.message == "turbulence off"

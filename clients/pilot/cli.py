@@ -12,7 +12,8 @@ the liveliness token P/pilot/<id> is held while the station runs (the server
 falls back to trim when it goes).  Keyboard: Down/S pull, Up/W push
 (spring-centred); PageUp/PageDown (+/-) throttle; [ and ] trim nose up/down
 (hat or buttons on a stick, see mapping.py); T takes the current elevator
-as trim; P pauses/resumes, R resets the server; Esc/Q quits.  After a task:
+as trim; P pauses/resumes, R resets the server; U steps the turbulence
+(off, light, moderate, severe); Esc/Q quits.  After a task:
 keys 1..9, 0 (= 10) give the Cooper-Harper rating, Enter none.
 """
 

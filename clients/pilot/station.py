@@ -18,6 +18,7 @@ import time
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot.link import LinkHealth
 from flexflight.clients.pilot.task_run import TaskRun
+from flexflight.clients.turbulence_switch import cycle_turbulence
 
 DEG = 180.0 / math.pi
 G0 = 9.80665
@@ -155,6 +156,8 @@ class PilotStation:
                 self.message = f"server {(c.resume() if paused else c.pause())['status']}"
             elif key == pg.K_r:
                 self.message = f"server reset: {c.reset()['status']}"
+            elif key == pg.K_u:
+                self.message = cycle_turbulence(c)
         except Exception as e:  # noqa: BLE001 - a failed control is shown, not fatal
             self.message = str(e)[:80]
 
