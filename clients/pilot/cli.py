@@ -32,7 +32,7 @@ from flexflight.clients.connection import add_connection_arguments
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot import pilot_model as PMOD
 from flexflight.clients.pilot import tasks as T
-from flexflight.server.cliopts import quantity
+from flexflight.server.cliopts import add_quantity, quantity
 
 DEG = 180.0 / math.pi
 
@@ -77,17 +77,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="Cooper-Harper rating given up front (else asked on screen; none when headless)")
     t.add_argument("--result", metavar="FILE.json", help="write scores, rating and histories here")
     s = parser.add_argument_group("station")
-    s.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="command rate (default 50)")
-    s.add_argument("--fps", type=float, default=60.0, help="display frame rate cap (default 60)")
+    add_quantity(s, "--rate", "rate", "Hz", default=50.0, help="command rate (default 50 Hz)")
+    add_quantity(s, "--fps", "rate", "Hz", default=60.0, help="display frame rate cap (default 60 Hz)")
     s.add_argument("--size", default="1600x1000", metavar="WxH", help="window size (default 1600x1000)")
-    s.add_argument("--cockpit-arm", type=float, default=25.0, metavar="M",
-                   help="cockpit ahead of the CG, for the n_z estimate when the server has no nz_cockpit_g "
-                        "(default 25 m)")
+    add_quantity(s, "--cockpit-arm", "length", "m", default=25.0,
+                 help="cockpit ahead of the CG, for the n_z estimate when the server has no nz_cockpit_g "
+                      "(default 25 m)")
     s.add_argument("--id", dest="pilot_id", help="pilot id for the liveliness token (default host-pid)")
-    s.add_argument("--lease-ms", type=int, default=1000, metavar="MS",
-                   help="zenoh lease this station announces: a hung station or a lost link puts the server in "
-                        "fallback after at most this long (default %(default)s; zenoh's own is 10000; a "
-                        "--zenoh-config lease wins)")
+    add_quantity(s, "--lease", "time", "s", dest="lease_ms", store_unit="ms", aliases={"--lease-ms": "ms"},
+                 default=1000.0, help="zenoh lease this station announces: a hung station or a lost link puts the "
+                                      "server in fallback after at most this long (default 1000 ms; zenoh's own is "
+                                      "10 s; a --zenoh-config lease wins)")
     s.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="quit after this much time")
     s.add_argument("--headless", action="store_true", help="no window (same as SDL_VIDEODRIVER=dummy)")
     s.add_argument("--screenshot", metavar="PNG", help="save the display to PNG when quitting")

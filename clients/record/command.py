@@ -37,7 +37,7 @@ from flexflight.clients.record.intake import Inbox, StateQueue  # noqa: E402
 from flexflight.clients.record.rrdfile import repair  # noqa: E402
 from flexflight.clients.record.runs import GONE, RunRecorder  # noqa: E402
 from flexflight.clients.record.sinks import DEFAULT_VIEWER_URL, Where  # noqa: E402
-from flexflight.server.cliopts import quantity  # noqa: E402
+from flexflight.server.cliopts import add_quantity, quantity  # noqa: E402
 
 
 # ---------------------------------------------------------------- arguments
@@ -59,11 +59,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     what.add_argument("--vehicle", metavar="NAME|FILE", help="shipped vehicle or vehicle YAML for the 3D outline (default: from the server)")
     what.add_argument("--exaggerate", type=float, default=5.0,
                       help="elastic deformation drawn x this factor (default %(default)s)")
-    what.add_argument("--flush-ms", type=float, default=25.0,
-                      help="write-ahead flush period, bounds what a SIGKILL loses (default %(default)s ms)")
-    what.add_argument("--archive-s", type=float, default=30.0,
-                      help="archive chunks hold at most this many wall seconds of rows (and 8192 rows, 4 MiB) "
-                           "(default %(default)s s)")
+    add_quantity(what, "--flush-period", "time", "s", dest="flush_ms", store_unit="ms", aliases={"--flush-ms": "ms"},
+                 default=25.0, help="write-ahead flush period, bounds what a SIGKILL loses (default 25 ms)")
+    add_quantity(what, "--archive-period", "time", "s", dest="archive_s", store_unit="s", aliases={"--archive-s": "s"},
+                 default=30.0, help="archive chunks hold at most this much wall time of rows (and 8192 rows, "
+                                    "4 MiB) (default 30 s)")
     what.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="stop after this much wall time")
     what.add_argument("--until-t", type=quantity("time", "s"), metavar="VALUE[s]", help="stop once sim time reaches this")
     what.add_argument("--max-queue", type=int, default=20000,
