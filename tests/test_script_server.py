@@ -154,3 +154,19 @@ def test_sigint_keeps_what_was_flown(server_process, tmp_path):
     with srv.client() as c:  # controls back at trim
         s = c.subscribe_state().get(5.0)
         assert s["controls"]["elevator_rad"] == pytest.approx(d["controls.elevator_rad"][0], abs=1e-9)
+
+
+def test_progress_reports_the_flown_time_about_once_a_second(server_process, tmp_path):
+    from flexflight.clients.script import fly
+
+    srv = server_process(name="scriptprog")
+    f = tmp_path / "hold.yaml"
+    f.write_text("name: slow hold\nclock: realtime\ncommand_rate: 50 Hz\nsegments:\n"
+                 "  - {type: step, channel: elevator, amplitude: 0 deg, duration: 2.5 s}\n")
+    lines: list[str] = []
+    with srv.client() as c:
+        run = fly(c, M.load(f), progress=lines.append, say=lambda *a: None)
+    assert run.stopped is None
+    assert 2 <= len(lines) <= 4, lines  # at 0 s, then about once per wall second of a 2.5 s real-time run
+    flown = [float(line.split(": ")[1].split(" of ")[0]) for line in lines]
+    assert flown[0] < 0.1 and flown == sorted(flown) and all(line.endswith("of 2.5 s flown") for line in lines), lines

@@ -21,12 +21,12 @@ from pathlib import Path
 
 from flexflight.clients import maneuvers as M
 from flexflight.clients.connection import add_connection_arguments
-from flexflight.server.vehicle.shipped import maneuver_path
 from flexflight.clients.runner import EXIT_INTERRUPTED, EXIT_OK, EXIT_STOPPED, UsageError, output_path, run_client, say_error
 from flexflight.clients.script.flying import Run, fly
 from flexflight.clients.script.freqresp import analytic_response, bode_plot, estimate_frequency_response
 from flexflight.clients.script.linear import compare_linear, linear_setup, simulate_linear
 from flexflight.clients.script.outputs import flatten, summary, table, write_outputs
+from flexflight.server.cliopts import Progress
 from flexflight.server.vehicle.shipped import maneuver_path
 
 __all__ = ["Run", "fly", "table", "flatten", "write_outputs", "summary", "compare_linear", "linear_setup",
@@ -64,7 +64,8 @@ def run(args) -> int:
 
     def body(client, stop) -> int:
         try:
-            result = fly(client, plan["maneuver"], clock=args.clock, reset=not args.no_reset, say=say)
+            result = fly(client, plan["maneuver"], clock=args.clock, reset=not args.no_reset, say=say,
+                         progress=Progress(args, "script"))
         finally:
             stop.interrupt = False  # from here on a signal must not cut the files short
         cols = table(result)

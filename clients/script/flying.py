@@ -42,6 +42,13 @@ class Run:
         self.features: tuple[str, ...] = ()  # the server's (info `features`)
         self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
         self.run_id: str | None = None  # the server's run this maneuver flies in; another one is an error
+        self.progress = None  # called with a one-line message about once a wall second (a terminal's progress)
+        self._progress_wall = -math.inf  # the first report shows at once
+
+    def report(self, tau: float) -> None:
+        if self.progress is not None and time.monotonic() - self._progress_wall >= 1.0:
+            self._progress_wall = time.monotonic()
+            self.progress(f"{self.maneuver.name}: {tau:.1f} of {self.maneuver.duration_s:g} s flown")
 
     def check_run(self, state: dict) -> None:
         """A state of another run: the server restarted, or someone reset or re-trimmed it, mid-maneuver."""
@@ -59,7 +66,8 @@ def _trim_controls(state: dict) -> dict[str, float]:
     return {k: float(v) for k, v in state["controls"].items()}
 
 
-def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool = True, say=print) -> Run:
+def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool = True, say=print,
+        progress=None) -> Run:
     """Fly the maneuver; with a server that has command authority, holding it for the run (given back after)."""
     info = client.info()
     authority = "authority" in info
@@ -70,7 +78,7 @@ def fly(client, maneuver: M.Maneuver, *, clock: str | None = None, reset: bool =
         except ControlError as e:
             raise RunError(f"cannot take command authority for the run: {e}") from None
     try:
-        return _fly(client, info, maneuver, clock or maneuver.clock, reset, say)
+        return _fly(client, info, maneuver, clock or maneuver.clock, reset, say, progress)
     finally:
         if authority:
             try:
@@ -83,7 +91,7 @@ def commander_id() -> str:
     return re.sub(r"[^A-Za-z0-9_.\-]", "_", f"script-{socket.gethostname()}-{os.getpid()}")
 
 
-def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say) -> Run:
+def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say, progress=None) -> Run:
     dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
     states = client.subscribe_state()
     # Stepping counts as running: a server in fallback (lost pilot, --cmd-timeout) steps too, and is resumed after.
@@ -101,6 +109,7 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say)
     run.dt = dt
     run.authority = start_state.get("authority")
     run.features = tuple(info.get("features", ()))
+    run.progress = progress
     say(f"{maneuver.name}: {maneuver.duration_s:g} s, {clock}, commands at {maneuver.command_rate_hz:g} Hz, "
         f"trim elevator {run.trim.get('elevator_rad', 0) * DEG:.3f} deg, throttle {run.trim.get('throttle', 0):.4f}"
         + (f"; command authority held by {run.authority['role']} {run.authority['src']}" if run.authority else ""))
@@ -147,6 +156,7 @@ def _fly_lockstep(client, run: Run, dt: float, states) -> None:
     for i in range(n_cmds):
         tau = i * per_cmd * dt
         run.wind.due(client, tau)
+        run.report(tau)
         cmd = run.command_at(tau)
         run.cmd_tau.append(tau)
         run.cmd_values.append(cmd)
@@ -203,6 +213,7 @@ def _fly_realtime(client, run: Run, states) -> None:
         if _authority_lost(client, run, latest):
             return
         run.wind.due(client, tau)
+        run.report(tau)
         cmd = run.command_at(tau + period / 2)  # centre of the hold interval
         client.send_command(**cmd)
         run.cmd_tau.append(tau)
