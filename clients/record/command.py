@@ -37,7 +37,7 @@ from flexflight.clients.record.intake import Inbox, StateQueue  # noqa: E402
 from flexflight.clients.record.rrdfile import repair  # noqa: E402
 from flexflight.clients.record.runs import GONE, RunRecorder  # noqa: E402
 from flexflight.clients.record.sinks import DEFAULT_VIEWER_URL, Where  # noqa: E402
-from flexflight.server.cliopts import add_quantity, quantity  # noqa: E402
+from flexflight.server.cliopts import Progress, add_quantity, quantity  # noqa: E402
 
 
 # ---------------------------------------------------------------- arguments
@@ -100,6 +100,9 @@ def run(args) -> int:
     return run_client("record", args, lambda client, stop: _record(args, client, say, stop), before=before)
 
 
+PROGRESS_PERIOD_S = 5.0
+
+
 def _record(args, client, say, stop) -> int:
     keys = client.keys
     where = Where(out=args.out, viewer_url=args.viewer_url, spawn=args.spawn, archive=not args.no_footer,
@@ -127,11 +130,16 @@ def _record(args, client, say, stop) -> int:
         f"one recording per run; scalars at full rate, flush every {args.flush_ms:g} ms; "
         "3D pose 50 Hz, trail 10 Hz, bars 10 Hz")
     start = time.monotonic()
+    progress, next_progress = Progress(args, "record"), start + PROGRESS_PERIOD_S
     try:
         while not stop:
-            if args.duration is not None and time.monotonic() - start >= args.duration:
+            now = time.monotonic()
+            if args.duration is not None and now - start >= args.duration:
                 stop.set("duration")
                 break
+            if progress.enabled and now >= next_progress:  # a terminal only: a long recording shows it is alive
+                next_progress = now + PROGRESS_PERIOD_S
+                progress(f"run {len(runs.finished) + 1}, sim time {runs.last_t or 0.0:.1f} s")
             for alive, _ in presence.changes():
                 if not alive:  # the run is over: its file complete now, whether or not a server comes back
                     say(f"{presence.describe()}: waiting for it to come back")
