@@ -66,3 +66,31 @@ def test_realtime_script_fails_clearly_on_a_server_restart(server_process, tmp_p
     assert any("gone" in line for line in errors), out
     assert any("new run" in line or "no state" in line or "no reply" in line for line in errors), out
     assert "Traceback" not in out, out
+
+
+def test_script_with_start_over_flies_the_whole_maneuver_again_on_the_new_run(server_process, tmp_path):
+    import numpy as np
+
+    srv = server_process(name="scriptagain")
+    maneuver = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
+    script = spawn("script", str(maneuver), *srv.cli_args(), "--clock", "realtime", "--start-over",
+                   "--out", str(tmp_path / "run"))
+    try:
+        time.sleep(4.0)  # flying (after connect and trim)
+        with srv.client() as c:
+            first_run = c.info()["run_id"]
+        again = restart(server_process, srv)
+        out, _ = script.communicate(timeout=120)
+        with again.client() as c:
+            second_run = c.info()["run_id"]
+    finally:
+        kill_group(script)
+    assert script.returncode == 0, out
+    assert "starting over" in out and "Traceback" not in out, out
+    d = np.load(tmp_path / "run.npz", allow_pickle=False)
+    runs = set(d["run_id"].tolist())
+    assert runs == {second_run} and first_run != second_run, (runs, first_run, second_run)
+    from flexflight.clients import maneuvers as M
+
+    duration = M.load(maneuver).duration_s
+    assert d["tau"][0] <= 0.01 and d["tau"][-1] >= duration - 0.05, (d["tau"][[0, -1]], duration)  # whole, on the new run

@@ -21,12 +21,14 @@ from pathlib import Path
 
 from flexflight.clients import maneuvers as M
 from flexflight.clients.connection import add_connection_arguments
-from flexflight.clients.runner import EXIT_INTERRUPTED, EXIT_OK, EXIT_STOPPED, UsageError, output_path, run_client, say_error
-from flexflight.clients.script.flying import Run, fly
+from flexflight.clients.runner import (EXIT_INTERRUPTED, EXIT_OK, EXIT_STOPPED, RunError, UsageError, output_path,
+                                       run_client, say_error)
+from flexflight.clients.client import ClientError
+from flexflight.clients.script.flying import NewRunError, Run, fly
 from flexflight.clients.script.freqresp import analytic_response, bode_plot, estimate_frequency_response
 from flexflight.clients.script.linear import compare_linear, linear_setup, simulate_linear
 from flexflight.clients.script.outputs import flatten, summary, table, write_outputs
-from flexflight.server.cliopts import Progress
+from flexflight.server.cliopts import Progress, one_line
 from flexflight.server.vehicle.shipped import maneuver_path
 
 __all__ = ["Run", "fly", "table", "flatten", "write_outputs", "summary", "compare_linear", "linear_setup",
@@ -46,6 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="from an elevator sweep: plot estimated vs analytic q_cockpit/elevator response")
     parser.add_argument("--vehicle", metavar="FILE",
                         help="vehicle file for the linear model (default: vehicles/<server's vehicle>.yaml)")
+    parser.add_argument("--start-over", action="store_true",
+                        help="when the server restarts or begins a new run mid-maneuver, wait for it and fly the "
+                             f"maneuver again from the start (at most {MAX_START_OVERS} times); without it the "
+                             "script stops with an error, so two runs never mix in one output")
     parser.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
 
 
@@ -62,10 +68,13 @@ def run(args) -> int:
         if args.bode:
             output_path(args.bode, "plot")
 
+    def fly_once(client):
+        return fly(client, plan["maneuver"], clock=args.clock, reset=not args.no_reset, say=say,
+                   progress=Progress(args, "script"))
+
     def body(client, stop) -> int:
         try:
-            result = fly(client, plan["maneuver"], clock=args.clock, reset=not args.no_reset, say=say,
-                         progress=Progress(args, "script"))
+            result = fly_once(client) if not args.start_over else _fly_until_whole(client, stop, fly_once, say)
         finally:
             stop.interrupt = False  # from here on a signal must not cut the files short
         cols = table(result)
@@ -84,3 +93,22 @@ def run(args) -> int:
         return EXIT_OK if result.stopped is None else EXIT_STOPPED
 
     return run_client("script", args, body, interrupt=True, before=before, watch_server=True)
+
+
+MAX_START_OVERS = 3
+
+
+def _fly_until_whole(client, stop, fly_once, say):
+    """--start-over: a maneuver broken off by a server restart or a new run is flown again, whole, on the new run."""
+    gone_before = client.presence.gone_count
+    for attempt in range(MAX_START_OVERS + 1):
+        try:
+            return fly_once(client)
+        except (RunError, ClientError, TimeoutError) as e:
+            # Also an attempt spoilt while the restarted server was still coming up is tried again.
+            restarted = isinstance(e, NewRunError) or client.presence.gone_count > gone_before
+            if not restarted or attempt == MAX_START_OVERS or stop:
+                raise
+            say(f"the maneuver broke off ({one_line(e)}); waiting for the server, then starting over")
+            if not client.presence.wait_alive(timeout_s=max(client.timeout_s, 30.0), stop=stop):
+                raise RunError(f"{client.presence.describe()} and did not come back") from None

@@ -23,6 +23,10 @@ from flexflight.clients.runner import RunError
 DEG = 180.0 / math.pi
 
 
+class NewRunError(RunError):
+    """The server's run changed under the maneuver (restart, reset or re-trim by someone else)."""
+
+
 class Run:
     """What one maneuver produced: the states, the commands sent, the trim."""
 
@@ -54,7 +58,7 @@ class Run:
         """A state of another run: the server restarted, or someone reset or re-trimmed it, mid-maneuver."""
         other = state.get("run_id")
         if self.run_id is not None and other is not None and other != self.run_id:
-            raise RunError(f"the server began a new run mid-maneuver (run_id {self.run_id} -> {other}: restarted, "
+            raise NewRunError(f"the server began a new run mid-maneuver (run_id {self.run_id} -> {other}: restarted, "
                            f"reset or re-trimmed) at t={state.get('t', float('nan')):.3f} s; nothing of the new run "
                            "is mixed in: fly the maneuver again")
 
