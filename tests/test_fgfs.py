@@ -107,7 +107,8 @@ def test_packets_from_the_server_decode_and_match_the_state(server_process):
         assert f.get("climb_rate") * FT == pytest.approx(climb, rel=1e-5, abs=1e-4)
         assert f.get("v_down") * FT == pytest.approx(-climb, rel=1e-5, abs=1e-4)
         assert f.get("v_north") * FT == pytest.approx(u * math.cos(th) + w * math.sin(th), rel=1e-5)
-        assert f.get("A_Z_pilot") * FT == pytest.approx(-s["sensors"]["nz_g"] * 9.80665, rel=1e-5)
+        nz_pilot = s["sensors"].get("nz_cockpit_g", s["sensors"]["nz_g"])  # the pilot's station, where the server has it
+        assert f.get("A_Z_pilot") * FT == pytest.approx(-nz_pilot * 9.80665, rel=1e-5)
         assert -1.0 < f.get("elevator") < 0.0  # pulled: trailing edge up, normalised
         proc.send_signal(2)
         out, _ = proc.communicate(timeout=20)

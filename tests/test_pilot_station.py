@@ -70,8 +70,11 @@ def test_lockstep_is_exact_and_the_recording_carries_the_task(server_process, tm
     assert len(h["tau"]) == len(h["stick"]) == len(h["target_deg"]) >= 1490  # 30 s at 50 Hz
     assert 0.0 < a["rms_error_deg"] < 1.5  # the model tracks: far better than not flying (RMS 1.5 deg)
     assert "RMS error" in out
-    events = _events(rrd)
-    assert any("pilot task pitch-tracking started" in e for e in events), events[-5:]
+    # The task resets the server to begin, which begins a new run: the recorder puts its flight in run-2.rrd.
+    files = sorted(tmp_path.glob("run*.rrd"))
+    assert [f.name for f in files] == ["run-2.rrd", "run.rrd"], files
+    events = _events(tmp_path / "run.rrd") + _events(tmp_path / "run-2.rrd")  # announced in run 1, scored in run 2
+    assert any("pilot task pitch-tracking started" in e for e in events), events
     assert any(f"RMS error {a['rms_error_deg']:.3f} deg" in e for e in events), events[-5:]
 
 

@@ -9,7 +9,7 @@ from flexflight.server import protocol as P
 
 
 def without_seq(state):
-    return {k: v for k, v in state.items() if k not in ("seq", "wall_time")}
+    return {k: v for k, v in state.items() if k not in ("run_id", "seq", "wall_time")}  # each server has its own run
 
 
 @pytest.fixture(scope="module")

@@ -149,7 +149,7 @@ def publish_event(client, kind: str, message: str, state: dict, **fields) -> Non
     from flexflight.server import protocol as P
 
     msg = P.event_message(kind, message, float(state.get("t", 0.0)), str(state.get("status", "")), time.time(),
-                          source="pilot", **fields)
+                          run_id=str(state.get("run_id") or ""), source="pilot", **fields)  # the run it flew in
     try:
         client.session.put(client.keys.event, json.dumps(msg, allow_nan=False, default=str))
     except (ValueError, Exception):  # noqa: BLE001 - a lost event must not lose the result file

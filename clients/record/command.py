@@ -76,7 +76,7 @@ def run(args) -> int:
     from flexflight.clients.runner import UsageError, guard, output_path, run_client
 
     if args.repair:
-        def repair() -> int:
+        def repair_file() -> int:
             if not args.out:
                 raise UsageError("--repair needs --out FIXED.rrd")
             if not os.path.isfile(args.repair):
@@ -86,7 +86,7 @@ def run(args) -> int:
             print(f"repaired {args.repair} -> {args.out} ({how}); footer written")
             return 0
 
-        return guard("record", repair)
+        return guard("record", repair_file)
 
     def before() -> None:
         if not (args.out or args.spawn or args.viewer_url or args.serve_web):

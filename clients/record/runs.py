@@ -76,8 +76,12 @@ class RunRecorder:
             self.current.logger.diag(msg)
 
     def event(self, msg: dict) -> None:
-        """Events of the current run go to it; one naming a new run (a reset's) may begin it."""
-        logger = self._logger_for(msg.get("run_id"), begin=msg.get("kind") in ("reset", "trimmed", "started"))
+        """Events of the current run go to it; one naming a new run (a reset's) may begin it.
+
+        A client's event that names no run (another program on P/event) belongs to the run being recorded.
+        """
+        run_id = msg.get("run_id") or (self.current.run_id if self.current is not None else None)
+        logger = self._logger_for(run_id, begin=msg.get("kind") in ("reset", "trimmed", "started"))
         if logger is not None:
             logger.event_dict(msg)
 
