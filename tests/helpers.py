@@ -63,6 +63,30 @@ def spawn_cli(verb: str, *args: str, log_path: Path | None = None, **kw) -> subp
                                 **kw)
 
 
+def run_with_terminal_stderr(argv: list[str], cwd, timeout: float = 120.0) -> tuple[int, bytes]:
+    """Run argv with stderr on a pseudo-terminal (where progress lines show); (exit code, what it wrote there)."""
+    import pty
+
+    master, slave = pty.openpty()
+    try:
+        proc = subprocess.run(argv, cwd=cwd, stdout=subprocess.PIPE, stderr=slave, timeout=timeout)
+        os.close(slave)
+        slave, seen = None, b""
+        while True:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # the writer closed its end
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        if slave is not None:
+            os.close(slave)
+        os.close(master)
+    return proc.returncode, seen
+
+
 def free_port() -> int:
     """A TCP port on 127.0.0.1 that was free a moment ago (bind port 0)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:

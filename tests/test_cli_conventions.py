@@ -5,7 +5,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import pty
 import subprocess
 import sys
 from importlib.metadata import version
@@ -16,7 +15,7 @@ import pytest
 from flexflight.server import cli
 from flexflight.server.cliopts import Progress, parse_quantity
 from flexflight.server.vehicle.shipped import maneuver_path, vehicle_path
-from tests.helpers import REPO
+from tests.helpers import REPO, run_with_terminal_stderr
 
 VERBS = sorted(cli._available())
 
@@ -160,26 +159,9 @@ def test_analyze_shows_progress_on_a_terminal_and_none_when_piped(tmp_path):
     piped = ff("analyze", "-o", str(tmp_path / "m.json"), cwd=tmp_path)
     assert piped.returncode == 0 and piped.stderr == "", piped.stderr
     # stderr on a pseudo-terminal: progress lines appear there.
-    master, slave = pty.openpty()
-    try:
-        proc = subprocess.run([sys.executable, "-m", "flexflight.server.cli", "analyze", "-o", str(tmp_path / "m.npz")],
-                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=slave, timeout=120)
-        os.close(slave)
-        slave = None
-        seen = b""
-        while True:
-            try:
-                chunk = os.read(master, 4096)
-            except OSError:
-                break
-            if not chunk:
-                break
-            seen += chunk
-    finally:
-        if slave is not None:
-            os.close(slave)
-        os.close(master)
-    assert proc.returncode == 0
+    code, seen = run_with_terminal_stderr([sys.executable, "-m", "flexflight.server.cli", "analyze", "-o",
+                                           str(tmp_path / "m.npz")], cwd=tmp_path)
+    assert code == 0
     assert b"flexflight analyze: linearizing" in seen, seen
 
 

@@ -15,7 +15,7 @@ import pytest
 import rerun as rr
 
 from flexflight.clients.record.rrdfile import entity_paths, read_scalars
-from tests.helpers import REPO, free_port, spawn_cli
+from tests.helpers import REPO, free_port, run_with_terminal_stderr, spawn_cli
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -202,30 +202,11 @@ def test_no_server_clear_message(tmp_path):
 
 
 def test_a_long_recording_shows_progress_on_a_terminal_only(server_process, tmp_path):
-    import pty
-
     srv = server_process(name="recprogress")
     cmd = [sys.executable, "-m", "flexflight.server.cli", "record", *srv.cli_args(), "--duration", "6s"]
     piped = subprocess.run([*cmd, "--out", str(tmp_path / "piped.rrd")], cwd=tmp_path, capture_output=True,
                            text=True, timeout=120)
     assert piped.returncode == 0 and "sim time" not in piped.stderr, piped.stderr
-    master, slave = pty.openpty()
-    try:
-        proc = subprocess.run([*cmd, "--out", str(tmp_path / "tty.rrd")], cwd=tmp_path, stdout=subprocess.PIPE,
-                              stderr=slave, timeout=120)
-        os.close(slave)
-        slave, seen = None, b""
-        while True:
-            try:
-                chunk = os.read(master, 4096)
-            except OSError:
-                break
-            if not chunk:
-                break
-            seen += chunk
-    finally:
-        if slave is not None:
-            os.close(slave)
-        os.close(master)
-    assert proc.returncode == 0
+    code, seen = run_with_terminal_stderr([*cmd, "--out", str(tmp_path / "tty.rrd")], cwd=tmp_path)
+    assert code == 0
     assert re.search(rb"flexflight record: run 1, sim time \d+\.\d s", seen), seen
