@@ -46,6 +46,7 @@ class Run:
         self.features: tuple[str, ...] = ()  # the server's (info `features`)
         self.heartbeats = 0  # repeated states (a paused server's 1 Hz heartbeat) left out of the run
         self.run_id: str | None = None  # the server's run this maneuver flies in; another one is an error
+        self.earlier_runs: set[str] = set()  # runs that ended before this one began (the reset's)
         self.progress = None  # called with a one-line message about once a wall second (a terminal's progress)
         self._progress_wall = -math.inf  # the first report shows at once
 
@@ -99,7 +100,8 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say,
     dt = float(info["dt_s"]) * int(info.get("publish_every", 1))
     states = client.subscribe_state()
     # Stepping counts as running: a server in fallback (lost pilot, --cmd-timeout) steps too, and is resumed after.
-    was_running = states.wait_latest(client.timeout_s)["status"] in ("running", "fallback")
+    before = states.wait_latest(client.timeout_s)
+    was_running = before["status"] in ("running", "fallback")
     if clock == "lockstep":
         client.pause()
     start_state = client.reset()["state"] if reset else states.wait_latest(client.timeout_s)
@@ -108,6 +110,8 @@ def _fly(client, info: dict, maneuver: M.Maneuver, clock: str, reset: bool, say,
     states.drain()
     run = Run(maneuver, _trim_controls(start_state), float(start_state["t"]))
     run.run_id = start_state.get("run_id")
+    if before.get("run_id") not in (None, run.run_id):
+        run.earlier_runs.add(before["run_id"])  # its states may still arrive, late: they are not a new run
     run.states.append(start_state)
     run.seq0 = int(start_state["seq"])
     run.dt = dt
@@ -202,7 +206,7 @@ def _fly_realtime(client, run: Run, states) -> None:
     next_wall = time.monotonic()
     while True:
         latest = states.latest
-        if latest is None or latest["seq"] < run.seq0:  # still a state from before the start (reset)
+        if latest is None or latest.get("run_id") in run.earlier_runs or latest["seq"] < run.seq0:  # before the start
             if time.monotonic() - next_wall > client.timeout_s:
                 raise RunError(f"no state from the server for {client.timeout_s:g} s")
             time.sleep(0.001)
