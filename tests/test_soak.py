@@ -36,4 +36,7 @@ def test_soak_memory_flat_no_overrun_beyond_platform_sim_locked_to_wall(tmp_path
     print("\n" + report(figures))
     failed = check(figures)
     assert not failed, failed
-    assert figures["scripts_run"] >= 2 and figures["recording_mib"] > 1.0
+    assert figures["scripts_run"] >= 2
+    # each script resets the server, and every run gets its own file: about 0.4 MiB per second of states in all
+    assert figures["recording_files"] >= 2, figures["recording_files"]
+    assert figures["recording_mib"] > 0.1 * SOAK_S, figures["recording_mib"]

@@ -203,7 +203,8 @@ def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, 
     steps = last["steps"] - first["steps"]
     slipped = last["slipped_s"] - first["slipped_s"]
     windows = diags[1:]
-    rrd = work / "soak.rrd"
+    # one file per run: each script's ctl/reset starts a new run, so soak.rrd, soak-2.rrd, ...
+    rrds = sorted(work.glob("soak*.rrd"))
     return {
         "seconds": seconds,
         "rate_hz": rate_hz,
@@ -235,7 +236,8 @@ def _figures(seconds, rate_hz, rss, diags, events, scripts, probe, recorder_rc, 
         "scripts_failed": [s for s in scripts if s["finished"] and s["rc"] != 0],
         "maneuvers": sorted({s["maneuver"] for s in scripts}),
         "recorder_rc": recorder_rc,
-        "recording_mib": round(rrd.stat().st_size / 2**20, 2) if rrd.exists() else 0.0,
+        "recording_mib": round(sum(f.stat().st_size for f in rrds) / 2**20, 2),
+        "recording_files": len(rrds),
         "server_rc": server_rc,
         "work_dir": str(work),
     }
@@ -293,7 +295,7 @@ def report(f: dict) -> str:
         f"late events {f['late_events']} (probe > 5 ms: {p['probe_late_over_5ms']}), slipped {f['slipped_s']:.3f} s",
         f"  loop work p99 {f['work_p99_us_median']:.0f} us (median of windows), max {f['work_max_us']:.0f} us; "
         f"probe ({p['probe_work_us']:.0f} us of work per 1 ms tick) latest wake-up {p['probe_late_max_ms']:.1f} ms",
-        f"  recorder rc {f['recorder_rc']}, {f['recording_mib']:.1f} MiB recorded; server rc {f['server_rc']}; "
+        f"  recorder rc {f['recorder_rc']}, {f['recording_mib']:.1f} MiB recorded in {f['recording_files']} run files; server rc {f['server_rc']}; "
         f"events {f['events']}",
     ])
 
