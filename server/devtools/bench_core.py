@@ -67,16 +67,23 @@ def _median_rate(fn, count: int, repeat: int, clock=time.perf_counter) -> float:
     return statistics.median(rates)
 
 
+# The synthetic 50-mode vehicle is not in lateral equilibrium and leaves the envelope (beta) after about
+# 21 s of flight, so a repetition is flown in flights of at most this many steps, each from the trim point.
+FLIGHT_STEPS = 10_000
+
+
 def jitted_loop_rate(sim: Simulation, steps: int, repeat: int, clock=time.perf_counter) -> float:
-    """Steps per second of the kernel Simulation.step runs, n steps per call."""
+    """Steps per second of the kernel Simulation.step runs, n steps per call (flights of <= FLIGHT_STEPS)."""
     sim.step(10)  # compile / warm
     env_ok = sim._env.copy()
+    flights = [FLIGHT_STEPS] * (steps // FLIGHT_STEPS) + ([steps % FLIGHT_STEPS] if steps % FLIGHT_STEPS else [])
 
     def run():
-        sim.reset()
-        done, code = flat.steps_checked(sim.x, sim.u_applied, sim.u_command, sim._limits, sim.dt, steps,
-                                        sim._flat_params, sim._workspace, env_ok)
-        assert done == steps and code == 0, "the benchmark flight left the envelope"
+        for n in flights:
+            sim.reset()
+            done, code = flat.steps_checked(sim.x, sim.u_applied, sim.u_command, sim._limits, sim.dt, n,
+                                            sim._flat_params, sim._workspace, env_ok)
+            assert done == n and code == 0, f"the benchmark flight left the envelope (code {code} after {done} steps)"
 
     return _median_rate(run, steps, repeat, clock)
 
