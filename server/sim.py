@@ -30,6 +30,7 @@ class Simulation:
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
         self.n_modes = vehicle.n_modes
+        self._state_groups = S.state_groups(self.n_modes)  # snapshot() runs every step
         self.control_names = vehicle.control_names
         self.wire_names = tuple(c.wire_name for c in vehicle.controls)
         self._params = core_params(vehicle)
@@ -131,12 +132,16 @@ class Simulation:
 
     def wind_ned_mps(self) -> np.ndarray:
         """The air's velocity at the CG relative to the ground, NED (C_nb wind_body)."""
-        phi, theta, psi = self.x[S.EULER]
-        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
-        c_nb = np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
-                         [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
-                         [-st, sf * ct, cf * ct]])
-        return c_nb @ self.u_applied[self._wind]
+        if not self.wind.active:  # still air: the wind channels are zero (calm())
+            return np.zeros(3)
+        # scalar math: numpy's per-element overhead dominates for a 3x3 product, and this runs every step
+        phi, theta, psi = self.x[S.EULER].tolist()
+        wx, wy, wz = self.u_applied[self._wind].tolist()
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        cp, sp = math.cos(psi), math.sin(psi)
+        return np.array([ct * cp * wx + (sf * st * cp - cf * sp) * wy + (cf * st * cp + sf * sp) * wz,
+                         ct * sp * wx + (sf * st * sp + cf * cp) * wy + (cf * st * sp - sf * cp) * wz,
+                         -st * wx + sf * ct * wy + cf * ct * wz])
 
     @property
     def wind_body_mps(self) -> np.ndarray:
@@ -177,7 +182,7 @@ class Simulation:
         """JSON-able SI view of the current state (fields from core/state.py and core/inputs.py)."""
         y = self.outputs()
         snap: dict = {"t": self.t}
-        for name, sl, _, _ in S.state_groups(self.n_modes):
+        for name, sl, _, _ in self._state_groups:
             snap[name] = self.x[sl].tolist()
         for name, i in _AIR_DATA:
             snap[name] = float(y[i])

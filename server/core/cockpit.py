@@ -25,8 +25,8 @@ from flexflight.server.core import state as S
 
 def nz_cockpit_g(x: np.ndarray, xdot: np.ndarray, nz_cg: float, position_m, mode_dz_m, g: float) -> float:
     rx, ry, rz = position_m if position_m is not None else (0.0, 0.0, 0.0)
-    p, q, r = x[S.P_RATE], x[S.Q_RATE], x[S.R_RATE]
-    pd, qd, rd = xdot[S.P_RATE], xdot[S.Q_RATE], xdot[S.R_RATE]
+    p, q, r = x[S.OMEGA].tolist()  # Python floats: numpy scalars cost more than the arithmetic
+    pd, qd, rd = xdot[S.OMEGA].tolist()
     # z components of omega_dot x r and omega x (omega x r)
     tangential = pd * ry - qd * rx
     w_dot_r = p * rx + q * ry + r * rz

@@ -39,6 +39,7 @@ class WindField:
         self.dt = float(dt)
         self.wf = np.zeros(L.N_WF)
         self.steady_ned_mps = np.zeros(3)
+        self._steady_calm = True  # kept by set_steady: np.any costs microseconds, and `active` is asked every step
         self.turbulence_settings = TurbulenceSettings()
         self.turbulence: Turbulence | None = None
         self.last_gust: dict | None = None
@@ -60,8 +61,7 @@ class WindField:
     @property
     def active(self) -> bool:
         """False in still air: the simulation then runs the plain core loop."""
-        return bool(np.any(self.steady_ned_mps != 0.0) or self.turbulence is not None
-                    or self.wf[L.WF_GUST_ACTIVE] != 0.0)
+        return not self._steady_calm or self.turbulence is not None or self.wf[L.WF_GUST_ACTIVE] != 0.0
 
     @property
     def has_stations(self) -> bool:
@@ -72,6 +72,7 @@ class WindField:
         if arr.shape != (3,) or not np.all(np.isfinite(arr)):
             raise ValueError(f"steady_ned_mps must be 3 finite numbers [north, east, down], got {ned_mps!r}")
         self.steady_ned_mps = arr
+        self._steady_calm = not np.any(arr != 0.0)
         self.wf[L.WF_STEADY : L.WF_STEADY + 3] = arr
 
     def set_turbulence(self, settings: TurbulenceSettings, altitude_m: float, airspeed_mps: float) -> None:
