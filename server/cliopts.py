@@ -123,6 +123,36 @@ def add_vehicle(parser, with_variant: bool = True, help: str | None = None) -> N
         parser.add_argument("--variant", help="vehicle variant inside the file (default: the file's default_variant)")
 
 
+def add_zenoh_network(parser, connect_help: str, secure_help: str) -> None:
+    """--listen/--connect/--zenoh-config/--secure, spelled and defaulted alike for every verb that listens."""
+    from flexflight.server import protocol as P
+
+    parser.add_argument(
+        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
+    )
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help=connect_help)
+    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
+    parser.add_argument(
+        "--secure",
+        action="store_true",
+        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
+        f"with default deny ({secure_help})",
+    )
+
+
+def secure_config_ok(verb: str, config, config_file: str | None, keys=None) -> bool:
+    """--secure's check: True with its warnings printed, or False with the one-line refusal printed (exit 2)."""
+    from flexflight.server.security import SecurityConfigError, require_secure
+
+    try:
+        for warning in require_secure(config, config_file, keys):
+            print(f"flexflight {verb}: warning: {warning}", file=sys.stderr)
+    except SecurityConfigError as e:
+        print(f"flexflight {verb}: {e}", file=sys.stderr)
+        return False
+    return True
+
+
 class Progress:
     """One-line progress messages on stderr, only when stderr is a terminal and not --quiet."""
 

@@ -28,22 +28,14 @@ import threading
 import time
 
 from flexflight.server import protocol as P
+from flexflight.server.cliopts import add_zenoh_network, secure_config_ok
 
 ROUTER_MODE = "router"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
-    )
-    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="another router to connect to, repeatable")
-    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
-    parser.add_argument(
-        "--secure",
-        action="store_true",
-        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
-        "with default deny (`flexflight gen-secure-config --router ENDPOINT` writes one)",
-    )
+    add_zenoh_network(parser, "another router to connect to, repeatable",
+                      "`flexflight gen-secure-config --router ENDPOINT` writes one")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
 
 
@@ -75,15 +67,8 @@ def run(args: argparse.Namespace) -> int:
     except ZenohConfigError as e:
         print(f"flexflight router: {e}", file=sys.stderr)
         return 2
-    if args.secure:
-        from flexflight.server.security import SecurityConfigError, require_secure
-
-        try:
-            for warning in require_secure(config, args.zenoh_config):
-                print(f"flexflight router: warning: {warning}", file=sys.stderr)
-        except SecurityConfigError as e:
-            print(f"flexflight router: {e}", file=sys.stderr)
-            return 2
+    if args.secure and not secure_config_ok("router", config, args.zenoh_config):
+        return 2
 
     stop = threading.Event()
     reason: list[str] = []

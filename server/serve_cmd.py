@@ -20,7 +20,7 @@ import time
 import traceback
 
 from flexflight.server import protocol as P
-from flexflight.server.cliopts import add_quantity, add_vehicle
+from flexflight.server.cliopts import add_quantity, add_vehicle, add_zenoh_network, secure_config_ok
 from flexflight.server.runtime.pacer import DEFAULT_MAX_CATCHUP_S
 
 
@@ -61,17 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def add_network_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--prefix", default=P.DEFAULT_PREFIX, help=f"key prefix (default {P.DEFAULT_PREFIX})")
     parser.add_argument("--name", help="server name in keys (default: the vehicle's name)")
-    parser.add_argument(
-        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
-    )
-    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="zenoh endpoint to connect to, repeatable")
-    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
-    parser.add_argument(
-        "--secure",
-        action="store_true",
-        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
-        "with default deny (see docs/security.md; `flexflight gen-secure-config` writes one)",
-    )
+    add_zenoh_network(parser, "zenoh endpoint to connect to, repeatable",
+                      "see docs/security.md; `flexflight gen-secure-config` writes one")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -98,15 +89,9 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ZenohConfigError) as e:
         print(f"flexflight serve: {e}", file=sys.stderr)
         return 2
-    if getattr(args, "secure", False):  # who may command: authenticated roles and the ACL
-        from flexflight.server.security import SecurityConfigError, require_secure
-
-        try:
-            for warning in require_secure(zconfig, args.zenoh_config, keys):
-                print(f"flexflight serve: warning: {warning}", file=sys.stderr)
-        except SecurityConfigError as e:
-            print(f"flexflight serve: {e}", file=sys.stderr)
-            return 2
+    # who may command: authenticated roles and the ACL
+    if getattr(args, "secure", False) and not secure_config_ok("serve", zconfig, args.zenoh_config, keys):
+        return 2
 
     from flexflight.server.cliopts import Progress
     from flexflight.server.sim import Simulation
