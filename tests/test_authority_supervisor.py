@@ -7,14 +7,8 @@ import json
 import pytest
 
 from flexflight.server import protocol as P
-from flexflight.server.runtime.controls import Controls, Settings
-from flexflight.server.runtime.inbox import CommandInbox
-from flexflight.server.runtime.pacer import Pacer
-from flexflight.server.runtime.publisher import Publisher, Sinks
-from flexflight.server.runtime.supervisor import Supervisor
-from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import load_vehicle
-from tests.test_runtime_units import KEYS, Wire
+from tests.offline_server import offline_server
 
 
 @pytest.fixture(scope="module")
@@ -24,27 +18,8 @@ def vehicle():
 
 @pytest.fixture
 def parts(vehicle):
-    sim = Simulation(vehicle)
-    sup = Supervisor(sim, paused=True)
-    pub = Publisher(sim, sup, KEYS.name, log=lambda line: None)
-    pub.sinks = Sinks(Wire(), Wire(), Wire(), Wire())
-    inbox = CommandInbox(P.CommandSpec.from_controls((c.wire_name, c.kind) for c in vehicle.controls), sup.authority)
-
-    def take_commands():
-        taken = inbox.take()
-        if taken is not None:
-            sim.set_command(taken[0])
-            pub.announce(sup.command_applied(taken[1]))
-
-    def step_once():
-        take_commands()
-        sim.step(1)
-        pub.since_state += 1
-        return True
-
-    controls = Controls(sim, KEYS, Settings(P.CLOCK_REALTIME, 1.0, 1), sup, pub, Pacer(sim.dt, P.CLOCK_FAST), inbox,
-                        step_once, lambda: False, take_commands=take_commands)
-    return sim, sup, pub, inbox, controls
+    srv = offline_server(vehicle, paused=True)
+    return srv.sim, srv.supervisor, srv.publisher, srv.inbox, srv.controls
 
 
 def ctl(controls, name, **payload):

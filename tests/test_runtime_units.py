@@ -1,7 +1,7 @@
 """The server's parts without a network: supervisor rules, ctl/* handlers, publisher.
 
-The simulation is real (the B-1); only the zenoh publishers are replaced by
-lists that keep what was put, decoded.
+The simulation is real (the B-1), wired as the server wires it (tests/offline_server.py);
+only the zenoh publishers are replaced by lists that keep what was put, decoded.
 """
 
 from __future__ import annotations
@@ -12,20 +12,10 @@ import numpy as np
 import pytest
 
 from flexflight.server import protocol as P
-from flexflight.server.runtime.controls import Controls, Settings
-from flexflight.server.runtime.inbox import CommandInbox, PilotChanges
-from flexflight.server.runtime.pacer import Pacer
-from flexflight.server.runtime.publisher import EventLimiter, Publisher, Sinks
-from flexflight.server.runtime.supervisor import Supervisor
-from flexflight.server.sim import Simulation
+from flexflight.server.runtime.inbox import PilotChanges
+from flexflight.server.runtime.publisher import EventLimiter
 from flexflight.server.vehicle import load_vehicle
-
-KEYS = P.Keys("fftest-units", "b1")
-
-
-class Wire(list):
-    def put(self, payload: bytes) -> None:
-        self.append(json.loads(payload))
+from tests.offline_server import KEYS, offline_server
 
 
 class FakeClock:
@@ -43,24 +33,8 @@ def vehicle():
 
 @pytest.fixture
 def parts(vehicle):
-    sim = Simulation(vehicle)
-    sup = Supervisor(sim, cmd_timeout_s=0.005)
-    pub = Publisher(sim, sup, KEYS.name, log=lambda line: None)
-    pub.sinks = Sinks(Wire(), Wire(), Wire(), Wire())
-    inbox = CommandInbox(P.CommandSpec.from_controls((c.wire_name, c.kind) for c in vehicle.controls))
-    pacer = Pacer(sim.dt, P.CLOCK_FAST)
-
-    def step_once():
-        done = sim.step(1)
-        if done < 1:
-            pub.announce(sup.sim_stopped())
-            return False
-        pub.announce(sup.stepped())
-        pub.since_state += 1
-        return True
-
-    ctl = Controls(sim, KEYS, Settings(P.CLOCK_FAST, 1.0, 1), sup, pub, pacer, inbox, step_once, lambda: False)
-    return sim, sup, pub, ctl
+    srv = offline_server(vehicle, cmd_timeout_s=0.005)
+    return srv.sim, srv.supervisor, srv.publisher, srv.controls
 
 
 def kinds(wire):
