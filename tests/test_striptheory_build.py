@@ -96,6 +96,8 @@ def test_generalized_mass_must_match_distribution():
      "modes[1] 'b2'.surfaces.wing.bending: an antisymmetric mode must vanish at the plane of symmetry"),
     (lambda s: s["modes"][0].pop("symmetry"), "modes[0] 'b1'.symmetry: give symmetry"),
     (lambda s: s["modes"][0]["surfaces"].update(tail={}), "modes[0] 'b1'.surfaces.tail: no surface 'tail'"),
+    (lambda s: s["modes"][0].update(point_masses={"engine": {}}),
+     "modes[0] 'b1'.point_masses.engine: no point mass 'engine' (point masses: none)"),
     (lambda s: s["surfaces"]["wing"].update(chrod=1), "surfaces.wing.chrod: unknown key"),
     (lambda s: s["surfaces"]["wing"].update(controls={"elevator": {
         "span": {"value": [1.1, 5.0], "unit": "m"}, "cl_delta": "2 1/rad", "e_delta": "0.1 m"}}),

@@ -312,21 +312,16 @@ def _mode(node: Node, surfaces: tuple[Surface, ...], pm_names: list[str]) -> Mod
     bending, torsion = {}, {}
     by_name = {s.name: s for s in surfaces}
     sn = node.node("surfaces", None)
-    if sn is not None:
-        for sname in list(sn.data):
-            sname = str(sname)
-            if sname not in by_name:
-                sn.fail(sname, f"no surface {sname!r} (surfaces: {', '.join(by_name)})")
-            surf = by_name[sname]
-            d = sn.node(sname)
-            n = surf.s.size
-            b = d.quantity("bending", "length", (n,), default=np.zeros(n))
-            t = d.quantity("torsion", "angle", (n,), default=np.zeros(n))
-            d.finish()
-            if surf.mirror and sym is None:
-                node.fail("symmetry", f"give symmetry: symmetric or antisymmetric (surface {sname!r} is "
-                                      "mirrored from its right half)")
-            bending[sname], torsion[sname] = b, t
+    for sname, d in _named_entries(sn, list(by_name), "surface", "surfaces"):
+        surf = by_name[sname]
+        n = surf.s.size
+        b = d.quantity("bending", "length", (n,), default=np.zeros(n))
+        t = d.quantity("torsion", "angle", (n,), default=np.zeros(n))
+        d.finish()
+        if surf.mirror and sym is None:
+            node.fail("symmetry", f"give symmetry: symmetric or antisymmetric (surface {sname!r} is "
+                                  "mirrored from its right half)")
+        bending[sname], torsion[sname] = b, t
     if sym == "antisymmetric":
         # Mirrored with a sign flip: the shape must vanish on the plane of symmetry.
         scale_b = max([np.abs(b).max() for b in bending.values()] + [1e-300])
@@ -341,15 +336,20 @@ def _mode(node: Node, surfaces: tuple[Surface, ...], pm_names: list[str]) -> Mod
                         "an antisymmetric mode must vanish at the plane of symmetry (station s = 0), "
                         f"got bending {b0:g} m, torsion {t0:g} rad")
     translation, rotation = {}, {}
-    pn = node.node("point_masses", None)
-    if pn is not None:
-        for pname in list(pn.data):
-            pname = str(pname)
-            if pname not in pm_names:
-                pn.fail(pname, f"no point mass {pname!r} (point masses: {', '.join(pm_names) or 'none'})")
-            d = pn.node(pname)
-            translation[pname] = d.quantity("translation", "length", (3,), default=np.zeros(3))
-            rotation[pname] = d.quantity("rotation", "angle", (3,), default=np.zeros(3))
-            d.finish()
+    for pname, d in _named_entries(node.node("point_masses", None), pm_names, "point mass", "point masses"):
+        translation[pname] = d.quantity("translation", "length", (3,), default=np.zeros(3))
+        rotation[pname] = d.quantity("rotation", "angle", (3,), default=np.zeros(3))
+        d.finish()
     node.finish()
     return Mode(name, sym, omega, zeta, gen_mass, bending, torsion, translation, rotation)
+
+
+def _named_entries(entries: Node | None, known: list[str], kind: str, kinds: str):
+    """(name, section) of each entry of an optional map keyed by names of known parts; an unknown name is an
+    error listing the known ones.  Lazy, so each entry's own errors come before the next entry's name check."""
+    if entries is None:
+        return
+    for name in map(str, list(entries.data)):
+        if name not in known:
+            entries.fail(name, f"no {kind} {name!r} ({kinds}: {', '.join(known) or 'none'})")
+        yield name, entries.node(name)
