@@ -36,6 +36,7 @@ import sys
 import time
 
 from flexflight.clients.connection import add_connection_arguments
+from flexflight.clients.pacing import Ticker
 from flexflight.server.cliopts import quantity
 
 FG_NET_FDM_VERSION = 24
@@ -176,8 +177,8 @@ def run(args) -> int:
         states.wait_latest(client.timeout_s)
         print(f"flexflight fgfs: {client.keys.base} -> {host}:{port} native-fdm v{FG_NET_FDM_VERSION} at "
               f"{args.rate:g} Hz, origin {ref[0]:.6f}, {ref[1]:.6f}", flush=True)
-        period = 1.0 / args.rate
-        start = next_t = time.monotonic()
+        start = time.monotonic()
+        ticks = Ticker(1.0 / args.rate, start)
         while stop["sig"] is None and (args.duration is None or time.monotonic() - start < args.duration):
             try:
                 sock.sendto(packet(states.latest, ref, limits), addr[4])
@@ -185,12 +186,7 @@ def run(args) -> int:
             except OSError as e:  # nobody listening (ICMP unreachable) is normal: FlightGear may start later
                 if e.errno not in (111, 113):
                     raise
-            next_t += period
-            delay = next_t - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            else:
-                next_t = time.monotonic()
+            ticks.wait()
         print(f"flexflight fgfs: stopped ({stop['sig'] or 'duration'}), {sent} packets sent", flush=True)
         return 0
     except (ClientError, TimeoutError) as e:

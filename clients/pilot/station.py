@@ -15,6 +15,7 @@ import os
 import threading
 import time
 
+from flexflight.clients.pacing import Ticker
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot.link import LinkHealth
 from flexflight.clients.pilot.task_run import TaskRun
@@ -255,7 +256,7 @@ class PilotStation:
 
     def _command_loop(self) -> None:
         last = time.monotonic()
-        next_t = last
+        ticks = Ticker(self.period, last)
         while not self.stop_event.is_set():
             now = time.monotonic()
             try:
@@ -263,12 +264,7 @@ class PilotStation:
             except Exception as e:  # noqa: BLE001 - shown; the session may be closing
                 self.message = f"command: {e}"[:90]
             last = now
-            next_t += self.period
-            delay = next_t - time.monotonic()
-            if delay > 0:
-                self.stop_event.wait(delay)
-            else:
-                next_t = time.monotonic()  # late: no burst of catch-up commands
+            ticks.wait(self.stop_event.wait)
 
     # -------------------------------------------------------- loops
     def run(self, duration_s: float | None = None, stop=lambda: False) -> None:
@@ -276,21 +272,15 @@ class PilotStation:
         cmd_thread = threading.Thread(target=self._command_loop, name="pilot-commands", daemon=True)
         start = time.monotonic()
         cmd_thread.start()
-        frame_period = 1.0 / self.fps
+        frames = Ticker(1.0 / self.fps, start)
         try:
-            next_frame = start
             while not self.quit and not stop():
                 if duration_s is not None and time.monotonic() - start >= duration_s:
                     break
                 if self.task_run is not None and self.task_run.finished():
                     break
                 self.frame()
-                next_frame += frame_period
-                delay = next_frame - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-                else:
-                    next_frame = time.monotonic()
+                frames.wait()
         finally:
             self.stop_event.set()
             cmd_thread.join(2.0)

@@ -17,6 +17,7 @@ import time
 
 from flexflight.clients import maneuvers as M
 from flexflight.clients.maneuver_wind import WindSchedule
+from flexflight.clients.pacing import Ticker
 from flexflight.clients.client import ClientError, ControlError
 from flexflight.clients.runner import RunError
 
@@ -203,11 +204,11 @@ def _authority_lost(client, run: Run, state: dict | None) -> bool:
 def _fly_realtime(client, run: Run, states) -> None:
     m = run.maneuver
     period = 1.0 / m.command_rate_hz
-    next_wall = time.monotonic()
+    ticks = Ticker(period)
     while True:
         latest = states.latest
         if latest is None or latest.get("run_id") in run.earlier_runs or latest["seq"] < run.seq0:  # before the start
-            if time.monotonic() - next_wall > client.timeout_s:
+            if time.monotonic() - ticks.due > client.timeout_s:
                 raise RunError(f"no state from the server for {client.timeout_s:g} s")
             time.sleep(0.001)
             continue
@@ -226,12 +227,7 @@ def _fly_realtime(client, run: Run, states) -> None:
         client.send_command(**cmd)
         run.cmd_tau.append(tau)
         run.cmd_values.append(cmd)
-        next_wall += period
-        delay = next_wall - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        else:
-            next_wall = time.monotonic()  # late: do not burst to catch up
+        ticks.wait()
 
 
 def _collect(run: Run, states, last_seq: int | None) -> None:
