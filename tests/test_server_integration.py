@@ -151,10 +151,7 @@ def _lockstep_script(client, id0: int = 100) -> list[dict]:
 
 
 def test_lockstep_is_bit_identical_across_runs(server_process):
-    a = server_process(name="runa", wait=False)
-    b = server_process(name="runb", wait=False)
-    a.wait_ready()
-    b.wait_ready()
+    a, b = server_process.together("runa", "runb")
     with a.client() as ca, b.client() as cb:
         run_a = _lockstep_script(ca)
         time.sleep(0.1)  # paused: nothing may move in between

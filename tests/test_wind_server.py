@@ -93,10 +93,7 @@ def _turbulent_run(client):
 
 
 def test_same_seed_lockstep_runs_are_bit_identical(server_process):
-    a = server_process(name="turba", wait=False)
-    b = server_process(name="turbb", wait=False)
-    a.wait_ready()
-    b.wait_ready()
+    a, b = server_process.together("turba", "turbb")
     with a.client() as ca, b.client() as cb:
         run_a, run_b = _turbulent_run(ca), _turbulent_run(cb)
         again = _turbulent_run(ca)
