@@ -41,6 +41,20 @@ def kill_group(proc: subprocess.Popen) -> None:
     proc.wait(10)
 
 
+def interrupt_after_first_line(proc: subprocess.Popen, seconds: float, sig: int = signal.SIGINT,
+                               timeout: float = 30.0) -> tuple[str, str]:
+    """(first line, the rest) of a text-piped child signalled `seconds` after its first line; its group is
+    killed if it does not stop within timeout, or if anything here fails."""
+    try:
+        first = proc.stdout.readline()
+        time.sleep(seconds)
+        proc.send_signal(sig)
+        rest, _ = proc.communicate(timeout=timeout)
+    finally:
+        kill_group(proc)
+    return first, rest
+
+
 def cli_argv(verb: str, *args: str) -> list[str]:
     """The command line of one `flexflight VERB ...` run with this interpreter."""
     return [sys.executable, "-m", "flexflight.server.cli", verb, *args]

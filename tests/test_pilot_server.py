@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -13,7 +12,7 @@ import pytest
 
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot.station import PilotStation
-from tests.helpers import REPO, spawn_cli
+from tests.helpers import REPO, interrupt_after_first_line, spawn_cli
 
 pytestmark = pytest.mark.timeout(120)
 os.environ["SDL_VIDEODRIVER"] = "dummy"
@@ -67,15 +66,8 @@ def test_cli_headless_sigint(server_process, tmp_path):
     srv = server_process(name="pilotcli")
     proc = spawn_cli("pilot", *srv.cli_args(), "--headless", "--inject", "1=-0.3", "--screenshot",
                      str(tmp_path / "p.png"), stderr=subprocess.STDOUT)
-    try:
-        line = proc.stdout.readline()
-        assert "flexflight pilot: flying" in line, line + proc.stdout.read()
-        time.sleep(1.0)
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    line, out = interrupt_after_first_line(proc, 1.0, timeout=20)
+    assert "flexflight pilot: flying" in line, line + out
     assert proc.returncode == 0, out
     assert "stopped (SIGINT)" in out, out
     assert (tmp_path / "p.png").stat().st_size > 2000

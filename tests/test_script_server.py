@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from flexflight.clients import maneuvers as M
-from tests.helpers import REPO
+from tests.helpers import REPO, interrupt_after_first_line, spawn_cli
 
 pytestmark = pytest.mark.timeout(180)
 DOUBLET = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
@@ -129,24 +129,12 @@ def test_sweep_compare_linear_and_bode(server_process, tmp_path):
 
 
 def test_sigint_keeps_what_was_flown(server_process, tmp_path):
-    import os
-    import signal
-    import time
-
     srv = server_process(name="scriptint")
     f = tmp_path / "long.yaml"
     f.write_text("clock: realtime\nsegments:\n  - {type: step, channel: elevator, amplitude: 0.2 deg, duration: 30 s}\n")
-    proc = subprocess.Popen([sys.executable, "-m", "flexflight.server.cli", "script", str(f), *srv.cli_args(),
-                             "--out", str(tmp_path / "long")], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        assert proc.stdout.readline().startswith("long:")
-        time.sleep(1.5)
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    proc = spawn_cli("script", str(f), *srv.cli_args(), "--out", str(tmp_path / "long"), stderr=subprocess.STDOUT)
+    line, out = interrupt_after_first_line(proc, 1.5)
+    assert line.startswith("long:"), line + out
     assert proc.returncode == 130, out
     assert "wrote what was flown" in out
     d = np.load(tmp_path / "long.npz")
