@@ -22,6 +22,15 @@ def run_script(srv, maneuver, out, *extra, timeout=120):
                            "--out", str(out), *extra], cwd=REPO, capture_output=True, text=True, timeout=timeout)
 
 
+def fly_text(srv, tmp_path, name, text, *extra, timeout=120):
+    """Maneuver `text` written to NAME.yaml and flown to NAME.npz/.csv; the run must succeed. (file, stdout)"""
+    f = tmp_path / f"{name}.yaml"
+    f.write_text(text)
+    proc = run_script(srv, f, tmp_path / name, *extra, timeout=timeout)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return f, proc.stdout
+
+
 def test_lockstep_doublet(server_process, tmp_path):
     srv = server_process(name="script")
     proc = run_script(srv, DOUBLET, tmp_path / "doublet")
@@ -74,13 +83,10 @@ def test_lockstep_script_resumes_a_server_it_found_in_fallback(server_process, t
 
 
 def test_realtime_maneuver(server_process, tmp_path):
-    srv = server_process(name="scriptrt")
-    f = tmp_path / "rt.yaml"
-    f.write_text("name: rt step\nclock: realtime\ncommand_rate: 50 Hz\nsegments:\n"
-                 "  - {type: step, channel: throttle, amplitude: 0.05, duration: 1 s}\n"
-                 "  - {type: step, channel: elevator, amplitude: -0.5 deg, duration: 0.5 s}\n")
-    proc = run_script(srv, f, tmp_path / "rt")
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    fly_text(server_process(name="scriptrt"), tmp_path, "rt",
+             "name: rt step\nclock: realtime\ncommand_rate: 50 Hz\nsegments:\n"
+             "  - {type: step, channel: throttle, amplitude: 0.05, duration: 1 s}\n"
+             "  - {type: step, channel: elevator, amplitude: -0.5 deg, duration: 0.5 s}\n")
     d = np.load(tmp_path / "rt.npz")
     assert d["tau"][-1] == pytest.approx(1.5, abs=0.01)
     assert len(d["tau"]) > 1000
@@ -105,14 +111,12 @@ def test_bad_file_and_no_server(tmp_path):
 def test_sweep_compare_linear_and_bode(server_process, tmp_path):
     """A short log sweep: the server's response against the trimmed linear model (lead's server.analysis)."""
     srv = server_process(name="scriptsweep")
-    f = tmp_path / "sweep.yaml"
-    f.write_text("name: short sweep\nclock: lockstep\ncommand_rate: 100 Hz\nsettle: 0.5 s\nsegments:\n"
-                 "  - {type: sweep, channel: elevator, amplitude: 0.25 deg, f0: 0.3 Hz, f1: 3 Hz, duration: 12 s}\n"
-                 "  - {type: hold, duration: 3 s}\n")
     png = tmp_path / "bode.png"
-    proc = run_script(srv, f, tmp_path / "sweep", "--compare-linear", "--bode", str(png), timeout=150)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    print("\n" + proc.stdout)
+    sweep = ("name: short sweep\nclock: lockstep\ncommand_rate: 100 Hz\nsettle: 0.5 s\nsegments:\n"
+             "  - {type: sweep, channel: elevator, amplitude: 0.25 deg, f0: 0.3 Hz, f1: 3 Hz, duration: 12 s}\n"
+             "  - {type: hold, duration: 3 s}\n")
+    f, stdout = fly_text(srv, tmp_path, "sweep", sweep, "--compare-linear", "--bode", str(png), timeout=150)
+    print("\n" + stdout)
     assert png.stat().st_size > 10_000
     from flexflight.clients import script as S
 
