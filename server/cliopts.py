@@ -11,6 +11,8 @@ Options: one spelling per meaning (see the helpers below):
     -o/--out PATH           every output path
     --vehicle NAME|FILE     a shipped vehicle by name or a file (+ --variant)
     -q/--quiet              no progress, only results (every verb has it)
+    --listen/--connect/--zenoh-config/--secure
+                            every verb that listens (serve, router)
     dimensional options     named for the quantity, value with an optional unit:
                             --altitude 5000ft, --altitude 1524 (bare: SI, m),
                             --duration 2min, --duration 30 (bare: s);
