@@ -74,24 +74,29 @@ def _gust_gradient(wf, s):
 
 
 @kernel
-def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
+def update_wind(x, u, dt, wf, tx, tm, sd, sc, od, oc, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
                 force_work):
     """Steps 1-4 of the module docstring: refresh u's wind channels (and the station increments)."""
     k = I.wind_index(u.shape[0])
     g = I.gust_rate_index(u.shape[0])
-    ua, va, wa = x[S.VEL_U] - u[k], x[S.VEL_V] - u[k + 1], x[S.VEL_W] - u[k + 2]
-    airspeed = max(math.sqrt(ua * ua + va * va + wa * wa), 1.0)
+    n_st = st_x.shape[0]
+    active = wf[WF_GUST_ACTIVE] != 0.0
+    airspeed = 1.0
+    if active or n_st > 0:  # only the gust's advance and the stations' delays need it (a sqrt per step)
+        ua, va, wa = x[S.VEL_U] - u[k], x[S.VEL_V] - u[k + 1], x[S.VEL_W] - u[k + 2]
+        airspeed = max(math.sqrt(ua * ua + va * va + wa * wa), 1.0)
     tu = tv = tw = tp = tq = tr = 0.0
     if wf[WF_TURB_ON] != 0.0:
-        filter_step(tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty)
+        filter_step(tx, tm, sd, sc, od, oc, rng, tscr, ty)
         tu, tv, tw, tp, tq, tr = ty[0], ty[1], ty[2], ty[3], ty[4], ty[5]
-    if wf[WF_GUST_ACTIVE] != 0.0:
+    if active:
         wf[WF_GUST_S] += airspeed * dt
         if wf[WF_GUST_S] - wf[WF_GUST_SPAN] > 2.0 * wf[WF_GUST_H] and (
                 abs(wf[WF_Q_LAG]) < 1e-9 and abs(wf[WF_R_LAG]) < 1e-9):  # and its lagged rates have died out
             wf[WF_GUST_ACTIVE] = 0.0
             wf[WF_Q_LAG] = 0.0
             wf[WF_R_LAG] = 0.0
+            active = False
     # Steady wind, NED -> body (transpose of the navigation matrix in eom); six sines cost
     # a tenth of a step, so skipped in a calm mean wind.
     su = sv = sw = 0.0
@@ -104,18 +109,18 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
         su = cth * cpsi * n_ + cth * spsi * e_ - sth * d_
         sv = (sphi * sth * cpsi - cphi * spsi) * n_ + (sphi * sth * spsi + cphi * cpsi) * e_ + sphi * cth * d_
         sw = (cphi * sth * cpsi + sphi * spsi) * n_ + (cphi * sth * spsi - sphi * cpsi) * e_ + cphi * cth * d_
-    n_st = st_x.shape[0]
-    active = wf[WF_GUST_ACTIVE] != 0.0
     if n_st == 0:
-        gv, gw = _gust_components(wf, wf[WF_GUST_S]) if active else (0.0, 0.0)
-        dv, dw = _gust_gradient(wf, wf[WF_GUST_S]) if active else (0.0, 0.0)
+        gv = gw = 0.0
+        if active:  # (inactive, the lags are zero: the gust's end and start_gust zero them)
+            gv, gw = _gust_components(wf, wf[WF_GUST_S])
+            dv, dw = _gust_gradient(wf, wf[WF_GUST_S])
+            # uniform airframe: the gust's fore-aft gradient as air rotation, q_g = -dw_g/dx, r_g = dv_g/dx,
+            # through MIL-F-8785C's lags (exact for a held input): the airframe averages the gradient.
+            wf[WF_Q_LAG] = wf[WF_A_Q] * wf[WF_Q_LAG] + (1.0 - wf[WF_A_Q]) * (-dw)
+            wf[WF_R_LAG] = wf[WF_A_R] * wf[WF_R_LAG] + (1.0 - wf[WF_A_R]) * dv
         u[k] = su + tu
         u[k + 1] = sv + tv + gv
         u[k + 2] = sw + tw + gw
-        # uniform airframe: the gust's fore-aft gradient as air rotation, q_g = -dw_g/dx, r_g = dv_g/dx,
-        # through MIL-F-8785C's lags (exact for a held input): the airframe averages the gradient.
-        wf[WF_Q_LAG] = wf[WF_A_Q] * wf[WF_Q_LAG] + (1.0 - wf[WF_A_Q]) * (-dw)
-        wf[WF_R_LAG] = wf[WF_A_R] * wf[WF_R_LAG] + (1.0 - wf[WF_A_R]) * dv
         u[g] = tp
         u[g + 1] = tq + wf[WF_Q_LAG]
         u[g + 2] = tr + wf[WF_R_LAG]
@@ -143,7 +148,7 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_
 
 @kernel
 def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds, wf, tx, tm, sd,
-                       sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w):
+                       sc, od, oc, rng, tscr, ty, st_x, st_shares, st_buf, st_w):
     """server.core.flat.steps_checked with the wind refreshed before every step."""
     check_inputs(u_applied, flat_params)
     nc = u_command.shape[0]
@@ -153,7 +158,7 @@ def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat
     for step in range(n):
         for i in range(n_states):
             ws.x_prev[i] = x[i]
-        update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf,
+        update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, od, oc, rng, tscr, ty, st_x, st_shares, st_buf,
                     st_w, ws.force_work)
         actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
         rk4_step(x, u_applied, dt, p, ws)
