@@ -190,6 +190,7 @@ class Simulation:
         snap["sensors"]["nz_cockpit_g"] = self.nz_cockpit_g()
         snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
         snap["wind_ned_mps"] = self.wind_ned_mps().tolist()
+        snap["gust_body_mps"] = self.wind.gust_body_rows() if self.wind.gust_active else []
         return snap
 
     def fields(self) -> list[dict]:
@@ -206,6 +207,11 @@ class Simulation:
                         "size": 1, "min": c.min, "max": c.max, "rate_limit": c.rate_limit})
         return out
 
+
+# A snapshot field of rows, described to clients (P/info) but not a column of fields(): 0 or n rows.
+GUST_FIELD = {"name": "gust_body_mps", "unit": "m, m/s", "components": ["x_m", "v_mps", "w_mps"],
+              "description": "the 1-cos gust the last step flew with: per gust station (or the CG) body x and "
+                             "the gust's body-axes v, w; [] without a gust"}
 
 _OUTPUT_INDEX = {name: i for i, (name, _) in enumerate(S.OUTPUTS)}
 _AIR_DATA = tuple((name, _OUTPUT_INDEX[name]) for name in S.AIR_DATA_OUTPUTS)

@@ -24,6 +24,7 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
+from flexflight.clients.record.air import arrow_columns
 from flexflight.clients.record.layout import ELASTIC_RGBA, TIMELINE
 
 
@@ -90,6 +91,8 @@ def send(rec: rr.RecordingStream, entity: str, kind: str, times: rr.TimeColumn, 
         cols = elastic_columns(arrays[0])
     elif kind == "trail":
         cols = rr.Points3D.columns(positions=arrays[0])
+    elif kind == "arrows":
+        cols = arrow_columns(*arrays)
     else:  # pragma: no cover - internal
         raise ValueError(kind)
     rec.send_columns(entity, indexes=[times], columns=cols)

@@ -19,6 +19,8 @@ units), so a field added there shows up here or fails loudly at import:
     world/airplane         Transform3D body -> NED (decimated)
     world/airplane/outline static undeformed outline (body axes)
     world/airplane/elastic deformed outline, mode shapes x exaggeration (when given)
+    world/airplane/wind    arrow: the wind at the CG in body axes, 1 m per m/s (decimated; clients/record/air.py)
+    world/airplane/gust    arrows: the 1-cos gust at each gust station while one is active (decimated)
     world/trajectory       Points3D of the CG path (decimated)
     diag/<key>             numeric fields of diag messages
     events                 TextLog: event messages, status changes, recorder notes
@@ -32,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import rerun.blueprint as rrb
 
+from flexflight.clients.record.air import ARROW_M_PER_MPS
 from flexflight.server.core import state as S
 
 TIMELINE = "sim_time"
@@ -150,6 +153,7 @@ def blueprint(n_modes: int, exaggeration: float, has_shapes: bool, with_3d: bool
     left = []
     if with_3d:
         shape_note = f"elastic ×{exaggeration:g}" if has_shapes else "rigid outline (no mode shapes)"
+        shape_note += f"; wind blue, gust red, {ARROW_M_PER_MPS:g} m per m/s"
         left += [
             rrb.Spatial3DView(name=f"Airplane, body axes ({shape_note})", origin="world/airplane"),
             rrb.Spatial3DView(name="Trajectory (NED)", origin="world",

@@ -25,6 +25,7 @@ import time
 import numpy as np
 import rerun as rr
 
+from flexflight.clients.record import air
 from flexflight.clients.record.columns import (
     Pending, RowBuffer, elastic_columns, euler_to_quat_xyzw, numeric_items, scalars_column, send, sim_times)
 from flexflight.clients.record.layout import ARRAY_DEFAULTS, ARRAYS, NAMED_SERIES, TIMELINE, VECTORS, Outline
@@ -70,6 +71,8 @@ class StateLogger:
         self._next_t = {k: -math.inf for k in self._decimate}
         self._t = np.empty(capacity)
         self._cols: dict[str, RowBuffer] = {}
+        self._gust: list = [None] * capacity  # each row's gust_body_mps, drawn at the pose rate (clients/record/air.py)
+        self._gust_seen = False  # no gust entity until a gust has come
         self._pending: dict[str, Pending] = {}
         self._rows = 0
         self._n_modes: int | None = None
@@ -135,6 +138,7 @@ class StateLogger:
         rr.Transform3D.columns(translation=one, quaternion=np.array([[0.0, 0.0, 0.0, 1.0]]))
         rr.Points3D.columns(positions=one)
         elastic_columns(np.zeros((1, 1, 2, 3)))
+        air.arrow_columns(*air.gust_arrows([[[0.0, 0.0, 1.0]]]))
         rr.BarChart(np.zeros(2), abscissa=np.arange(1.0, 3.0))
         rr.TextLog("warm-up", level="INFO")
 
@@ -185,6 +189,8 @@ class StateLogger:
             self.flush()
         i = self._rows
         self._t[i] = t
+        g = self._gust[i] = state.get("gust_body_mps")
+        self._gust_seen = self._gust_seen or bool(g)
         try:
             for entity, fields, _ in VECTORS:
                 self._put(entity, i, [state[f] for f in fields])
@@ -349,10 +355,13 @@ class StateLogger:
 
     def _log_decimated(self, t: np.ndarray, keep: np.ndarray) -> None:
         pos = self._cols["position/ned"].data
-        euler = self._cols["attitude/euler"].data
+        euler, wind = self._cols["attitude/euler"].data, self._cols["wind/ned"].data
         rows = self._pick("pose", t, keep)
         if rows.size:
             self._emit("world/airplane", "pose", t[rows], (pos[rows], euler_to_quat_xyzw(euler[rows])))
+            self._emit("world/airplane/wind", "arrows", t[rows], air.wind_arrows(euler[rows], wind[rows]))
+            if self._gust_seen:
+                self._emit("world/airplane/gust", "arrows", t[rows], air.gust_arrows([self._gust[i] for i in rows]))
             eta_col = self._cols.get("modes/eta")
             o = self.outline
             if o is not None and o.mode_shapes_m is not None and eta_col is not None and eta_col.present[rows].all():

@@ -25,6 +25,7 @@ from flexflight.server.runtime.pacer import Pacer
 from flexflight.server.runtime.publisher import Publisher
 from flexflight.server.runtime.reports import DIAG_PERIOD_S
 from flexflight.server.runtime.supervisor import Supervisor
+from flexflight.server.sim import GUST_FIELD
 from flexflight.server.wind_request import parse_wind_request
 
 
@@ -192,7 +193,7 @@ class Controls:
         v, sim, sup, s = self.sim.vehicle, self.sim, self.supervisor, self.settings
         fields = [{"name": n, "unit": u, "description": d} for n, u, d in P.STATE_ENVELOPE_FIELDS]
         seen = {f["name"] for f in fields}
-        fields += [f for f in sim.fields() if f["name"] not in seen]
+        fields += [f for f in sim.fields() if f["name"] not in seen] + [GUST_FIELD]
         rate_hz = 1.0 / sim.dt
         return P.reply_ok(
             v=P.PROTOCOL_VERSION,

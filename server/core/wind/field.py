@@ -123,6 +123,22 @@ class WindField:
     def gust_active(self) -> bool:
         return bool(self.wf[L.WF_GUST_ACTIVE] != 0.0)
 
+    def gust_body_rows(self) -> list[list[float]]:
+        """The 1-cos gust the last step flew with, [[x_m, v_g, w_g], ...] in body axes: one row per gust
+        station, or one at the CG (x = 0) for a uniform airframe; [] without an active gust.
+        Station i is s - (x_0 - x_i) into the gust (server.core.wind.stations), as in the loop."""
+        wf = self.wf
+        if wf[L.WF_GUST_ACTIVE] == 0.0:
+            return []
+        s, h, amp = float(wf[L.WF_GUST_S]), float(wf[L.WF_GUST_H]), float(wf[L.WF_GUST_U])
+        lateral = wf[L.WF_GUST_AXIS] != 0.0
+        places = [(float(x), s - (float(wf[L.WF_X_NOSE]) - float(x))) for x in self.st_x] or [(0.0, s)]
+        rows = []
+        for x, s_i in places:
+            g = G.one_minus_cos(s_i, h, amp)
+            rows.append([x, g, 0.0] if lateral else [x, 0.0, -g])  # vertical: up-gust along -z body
+        return rows
+
     # -- stepping ---------------------------------------------------------
     def steps(self, x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds) -> tuple[int, int]:
         return L.steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds,

@@ -1,0 +1,81 @@
+"""The air in the 3D view: the wind at the CG and the discrete gust at its stations, as arrows in body axes.
+
+    world/airplane/wind   one arrow from the CG: the state's wind_ned_mps (steady + turbulence + gust)
+                          rotated into body axes, so it moves with the airplane drawn beside it
+    world/airplane/gust   while a 1-cos gust is in the airframe, one arrow per row of gust_body_mps:
+                          from the station (x_m, 0, 0) along the local gust velocity (0, v, w); no arrows
+                          before the first gust and none once it has passed
+
+Both are arrows of ARROW_M_PER_MPS metres per m/s and are logged at the pose rate (50 Hz by default),
+not per state: the scalar wind/ned keeps every state's value.  Columns are hand-built like the elastic
+outline's (clients/record/columns.py), one row of arrows per logged time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import rerun as rr
+
+ARROW_M_PER_MPS = 1.0
+WIND_RGBA = 0x3C8CFFFF  # 0xRRGGBBAA: blue, the air at the CG
+GUST_RGBA = 0xE6281EFF  # red, the discrete gust
+
+_VEC3 = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
+
+
+def ned_to_body(euler: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
+    """C_bn v for rows of 3-2-1 Euler angles (rows, 3) and NED vectors (rows, 3)."""
+    phi, theta, psi = np.asarray(euler, float).T
+    n, e, d = np.asarray(v_ned, float).T
+    sf, cf, st, ct, sp, cp = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta), np.sin(psi), np.cos(psi)
+    return np.stack([ct * cp * n + ct * sp * e - st * d,
+                     (sf * st * cp - cf * sp) * n + (sf * st * sp + cf * cp) * e + sf * ct * d,
+                     (cf * st * cp + sf * sp) * n + (cf * st * sp - sf * cp) * e + cf * ct * d], axis=1)
+
+
+def wind_arrows(euler: np.ndarray, wind_ned: np.ndarray, scale: float = ARROW_M_PER_MPS) -> tuple:
+    """The `arrows` arrays (origins, vectors, per-row counts, colours) of one CG arrow per row."""
+    rows = len(wind_ned)
+    return (np.zeros((rows, 3)), scale * ned_to_body(euler, wind_ned), np.ones(rows, dtype=np.int64),
+            np.full(rows, WIND_RGBA, dtype=np.uint32))
+
+
+def gust_arrows(gusts: list, scale: float = ARROW_M_PER_MPS) -> tuple:
+    """The `arrows` arrays of each row's gust_body_mps ([[x, v, w], ...] or []); a malformed or
+    non-finite value draws no arrows (the scalar channels are the record, not this picture)."""
+    parts, counts = [], np.zeros(len(gusts), dtype=np.int64)
+    for k, g in enumerate(gusts):
+        try:
+            a = np.asarray(g if g else np.zeros((0, 3)), dtype=float)
+        except (TypeError, ValueError):
+            continue
+        if a.ndim == 2 and a.shape[1] == 3 and np.isfinite(a).all():
+            parts.append(a)
+            counts[k] = len(a)
+    rows = np.concatenate(parts) if parts else np.zeros((0, 3))
+    origins = np.zeros_like(rows)
+    origins[:, 0] = rows[:, 0]
+    vectors = np.zeros_like(rows)
+    vectors[:, 1:] = scale * rows[:, 1:]
+    return origins, vectors, counts, np.full(len(rows), GUST_RGBA, dtype=np.uint32)
+
+
+def _offsets(counts: np.ndarray) -> pa.Array:
+    return pa.array(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
+
+
+def _vec3_rows(values: np.ndarray, offsets: pa.Array) -> pa.Array:
+    flat = np.array(values, dtype=np.float32, order="C", copy=True).reshape(-1)  # owned: encoded later
+    return pa.ListArray.from_arrays(offsets, pa.FixedSizeListArray.from_arrays(pa.array(flat), type=_VEC3))
+
+
+def arrow_columns(origins: np.ndarray, vectors: np.ndarray, counts: np.ndarray, colors: np.ndarray) -> list:
+    """`Arrows3D` vectors, origins and colours as `rr.Arrows3D.columns(...).partition(counts)` makes them."""
+    from flexflight.clients.record.columns import ArrowColumn
+
+    off = _offsets(counts)
+    return [ArrowColumn(rr.Arrows3D.descriptor_vectors(), _vec3_rows(vectors, off)),
+            ArrowColumn(rr.Arrows3D.descriptor_origins(), _vec3_rows(origins, off)),
+            ArrowColumn(rr.Arrows3D.descriptor_colors(),
+                        pa.ListArray.from_arrays(off, pa.array(np.asarray(colors, dtype=np.uint32))))]
