@@ -31,7 +31,7 @@ def test_wind_and_cockpit_load_factor_are_recorded(tmp_path):
         states.append(s)
     path = tmp_path / "windy.rrd"
     record(path, states)
-    assert {"wind/ned", "sensors/nz_cockpit_g"} <= entity_paths(path)
+    assert {"wind/ned", "sensors/nz_cockpit_g", "world/airplane/wind"} <= entity_paths(path)
     data = read_scalars(path)
     _, wind = data["wind/ned"]
     np.testing.assert_array_equal(wind, np.array([s["wind_ned_mps"] for s in states]))
@@ -44,6 +44,7 @@ def test_states_without_wind_are_still_air(tmp_path):
     record(path, [make_state(k) for k in range(50)])
     _, wind = read_scalars(path)["wind/ned"]
     assert np.all(wind == 0.0) and len(wind) == 50
+    assert not {"world/airplane/wind", "world/airplane/gust"} & entity_paths(path)  # no arrows in still air
 
 
 def arrows(path, entity) -> dict[float, tuple[np.ndarray, np.ndarray]]:
@@ -79,7 +80,7 @@ def test_arrow_columns_match_the_sdk_path():
 def test_gust_in_the_3d_view_from_a_real_server(server_process, tmp_path):
     """Real server (a vehicle with gust stations), a real 1-cos gust via ctl/wind, a real recorder:
     the arrows read back equal the published states' wind (rotated into body axes independently, by
-    scipy) and gust rows, with no gust arrows before the gust and none after it has passed."""
+    scipy) and gust rows; no arrows before the gust, none (gust) and zero (wind) after it has passed."""
     srv = server_process("--paused", "--vehicle", "straight_wing_elastic", name="gustrec")
     out = tmp_path / "gust.rrd"
     with srv.client() as c:
@@ -103,9 +104,15 @@ def test_gust_in_the_3d_view_from_a_real_server(server_process, tmp_path):
     assert last["gust_body_mps"] == []  # the gust has passed the tail
     by_t = {round(s["t"], 6): s for s in seen}
     wind, gust = arrows(out, "world/airplane/wind"), arrows(out, "world/airplane/gust")
-    assert len(wind) > 0.9 * n_total / 20  # the pose rate, 50 Hz
     t_gust = [t for t, (_, v) in gust.items() if len(v)]
-    assert t_gust and min(t_gust) > start["t"] + n_before * 1e-3 - 1e-9
+    t_on = start["t"] + n_before * 1e-3
+    assert t_gust and min(t_gust) > t_on - 1e-9
+    before = [t for t in wind if t < t_on - 1e-9]  # still air: none sent, or zero ones in the gust's first flush
+    assert len(before) <= 2 and all(np.abs(wind[t][1]).max() == 0.0 for t in before)
+    during = [t for t in wind if t <= max(t_gust)]
+    assert len(during) > 0.9 * (max(t_gust) - min(t_gust)) * 50  # the pose rate, 50 Hz
+    last = max(wind)
+    assert np.abs(wind[last][1]).max() == 0.0 and len(gust[max(gust)][1]) == 0  # the air is still again
     peak = 0.0
     for t, (org, vec) in wind.items():
         s = by_t[t]
@@ -119,8 +126,6 @@ def test_gust_in_the_3d_view_from_a_real_server(server_process, tmp_path):
             np.testing.assert_allclose(g_org[:, 0], rows[:, 0], atol=1e-5)  # at the stations
             np.testing.assert_allclose(g_vec[:, 2], air.ARROW_M_PER_MPS * rows[:, 2], atol=1e-5)
             peak = max(peak, float(np.max(-rows[:, 2])))
-        if t < min(t_gust):
-            assert np.abs(vec).max() == 0.0  # still air before the gust
     assert 3.9 < peak <= 4.0 + 1e-9  # the 1-cos reaches its amplitude (sampled at 50 Hz)
 
 

@@ -1,7 +1,8 @@
 """The air in the 3D view: the wind at the CG and the discrete gust at its stations, as arrows in body axes.
 
     world/airplane/wind   one arrow from the CG: the state's wind_ned_mps (steady + turbulence + gust)
-                          rotated into body axes, so it moves with the airplane drawn beside it
+                          rotated into body axes, so it moves with the airplane drawn beside it;
+                          not sent while it stays zero (still air: no arrow, no cost per flush)
     world/airplane/gust   while a 1-cos gust is in the airframe, one arrow per row of gust_body_mps:
                           from the station (x_m, 0, 0) along the local gust velocity (0, v, w); no arrows
                           before the first gust and none once it has passed
@@ -59,6 +60,30 @@ def gust_arrows(gusts: list, scale: float = ARROW_M_PER_MPS) -> tuple:
     vectors = np.zeros_like(rows)
     vectors[:, 1:] = scale * rows[:, 1:]
     return origins, vectors, counts, np.full(len(rows), GUST_RGBA, dtype=np.uint32)
+
+
+class AirArrows:
+    """Each buffered row's gust_body_mps, and which arrows a flush's pose rows need."""
+
+    def __init__(self, capacity: int):
+        self.gust: list = [None] * capacity
+        self.gust_seen = False  # no gust entity until a gust has come
+        self.wind_drawn = False  # the last wind arrow sent was not zero
+
+    def put(self, i: int, state: dict) -> None:
+        g = self.gust[i] = state.get("gust_body_mps")
+        self.gust_seen = self.gust_seen or bool(g)
+
+    def arrows(self, rows: np.ndarray, euler: np.ndarray, wind_ned: np.ndarray) -> list[tuple[str, tuple]]:
+        """(entity, arrays) to send for these row indices of the logger's buffers."""
+        out = []
+        w = wind_ned[rows]
+        if self.wind_drawn or w.any():  # in still air the arrow costs no send per flush
+            out.append(("world/airplane/wind", wind_arrows(euler[rows], w)))
+            self.wind_drawn = bool(w[-1].any())
+        if self.gust_seen:
+            out.append(("world/airplane/gust", gust_arrows([self.gust[i] for i in rows])))
+        return out
 
 
 def _offsets(counts: np.ndarray) -> pa.Array:

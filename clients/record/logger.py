@@ -71,8 +71,7 @@ class StateLogger:
         self._next_t = {k: -math.inf for k in self._decimate}
         self._t = np.empty(capacity)
         self._cols: dict[str, RowBuffer] = {}
-        self._gust: list = [None] * capacity  # each row's gust_body_mps, drawn at the pose rate (clients/record/air.py)
-        self._gust_seen = False  # no gust entity until a gust has come
+        self._air = air.AirArrows(capacity)
         self._pending: dict[str, Pending] = {}
         self._rows = 0
         self._n_modes: int | None = None
@@ -189,8 +188,7 @@ class StateLogger:
             self.flush()
         i = self._rows
         self._t[i] = t
-        g = self._gust[i] = state.get("gust_body_mps")
-        self._gust_seen = self._gust_seen or bool(g)
+        self._air.put(i, state)
         try:
             for entity, fields, _ in VECTORS:
                 self._put(entity, i, [state[f] for f in fields])
@@ -359,9 +357,8 @@ class StateLogger:
         rows = self._pick("pose", t, keep)
         if rows.size:
             self._emit("world/airplane", "pose", t[rows], (pos[rows], euler_to_quat_xyzw(euler[rows])))
-            self._emit("world/airplane/wind", "arrows", t[rows], air.wind_arrows(euler[rows], wind[rows]))
-            if self._gust_seen:
-                self._emit("world/airplane/gust", "arrows", t[rows], air.gust_arrows([self._gust[i] for i in rows]))
+            for entity, arrays in self._air.arrows(rows, euler, wind):
+                self._emit(entity, "arrows", t[rows], arrays)
             eta_col = self._cols.get("modes/eta")
             o = self.outline
             if o is not None and o.mode_shapes_m is not None and eta_col is not None and eta_col.present[rows].all():
