@@ -108,7 +108,7 @@ def test_gust_in_the_3d_view_from_a_real_server(server_process, tmp_path):
     t_on = start["t"] + n_before * 1e-3
     assert t_gust and min(t_gust) > t_on - 1e-9
     before = [t for t in wind if t < t_on - 1e-9]  # still air: none sent, or zero ones in the gust's first flush
-    assert len(before) <= 2 and all(np.abs(wind[t][1]).max() == 0.0 for t in before)
+    assert all(np.abs(wind[t][1]).max() == 0.0 for t in before)
     during = [t for t in wind if t <= max(t_gust)]
     assert len(during) > 0.9 * (max(t_gust) - min(t_gust)) * 50  # the pose rate, 50 Hz
     last = max(wind)

@@ -36,7 +36,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 
 from flexflight.server.core.jit import kernel
-from flexflight.server.core.wind.prng import normal
+from flexflight.server.core.wind.prng import fill_normals, fill_normals_at
 from flexflight.server.core.wind.spectra import Transfer
 
 N_OUT = 6
@@ -99,28 +99,18 @@ class Discrete:
     C: np.ndarray  # (N_OUT, n)
     P: np.ndarray  # stationary covariance of x
     covariance_error: float  # relative, of the output variances, from the rank cut
-    step_matrix: tuple  # [Ad | Ld] as (data, cols), rows padded to one width, for `filter_step`
-    out_matrix: tuple  # C likewise
+    step_matrix: tuple  # CSR (data, cols, row_ptr) of [Ad | Ld], for `filter_step`
+    out_matrix: tuple  # CSR of C
 
     def output_covariance(self) -> np.ndarray:
         return self.C @ self.P @ self.C.T
 
 
-def _padded_rows(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The nonzeros of each row (ascending columns), every row padded with zeros to the longest row's count.
-
-    A fixed count per row keeps the kernel's inner loop free of the mispredicted branches variable
-    row lengths (CSR) cost: 25 ns of a von Karman step's 168.  The padding adds 0 * z[col] = +0.0 after
-    the row's terms, so the sums are those of CSR bit for bit."""
-    rows = [np.nonzero(M[i])[0] for i in range(M.shape[0])]
-    width = max(1, max(len(r) for r in rows))
-    data = np.zeros((M.shape[0], width))
-    cols = np.zeros((M.shape[0], width), dtype=np.int64)
-    for i, r in enumerate(rows):
-        data[i, : len(r)] = M[i, r]
-        cols[i, : len(r)] = r
-        cols[i, len(r) :] = r[-1] if len(r) else 0
-    return data, cols
+def _csr(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    sp = scipy.sparse.csr_matrix(np.where(np.abs(M) > 0.0, M, 0.0))
+    sp.eliminate_zeros()
+    return (np.ascontiguousarray(sp.data, dtype=np.float64), np.ascontiguousarray(sp.indices, dtype=np.int64),
+            np.ascontiguousarray(sp.indptr, dtype=np.int64))
 
 
 def _noise_factor(Ad, Qd, C, P, rows):
@@ -188,35 +178,33 @@ def discretize(A: np.ndarray, G: np.ndarray, C: np.ndarray, dt: float) -> Discre
     for M in (Ad, Ld, C):
         M[np.abs(M) < 1e-13 * np.max(np.abs(M))] = 0.0
     return Discrete(np.ascontiguousarray(Ad), np.ascontiguousarray(Ld), np.ascontiguousarray(C), P, err,
-                    _padded_rows(np.concatenate([Ad, Ld], axis=1)), _padded_rows(C))
+                    _csr(np.concatenate([Ad, Ld], axis=1)), _csr(C))
 
 
 def initial_state(disc: Discrete, rng: np.ndarray) -> np.ndarray:
     """A draw from the stationary distribution (uses the generator, so it stays seeded)."""
     vals, vecs = np.linalg.eigh(disc.P)
     root = vecs * np.sqrt(np.maximum(vals, 0.0))
-    z = np.array([normal(rng) for _ in range(disc.P.shape[0])])
+    z = np.zeros(disc.P.shape[0])
+    fill_normals(rng, z)
     return root @ z
 
 
 @kernel
-def filter_step(xf, m, step_data, step_cols, out_data, out_cols, rng, scratch, y):
-    """x <- [Ad | Ld] [x; e] (e: m standard normals), then y = C x.  Padded-row matrices; scratch: n + m."""
+def filter_step(xf, m, step_data, step_cols, step_ptr, out_data, out_cols, out_ptr, rng, scratch, y):
+    """x <- [Ad | Ld] [x; e] (e: m standard normals), then y = C x.  CSR matrices; scratch: n + m."""
     n = xf.shape[0]
     z = scratch
     for i in range(n):
         z[i] = xf[i]
-    for j in range(m):
-        z[n + j] = normal(rng)
-    width = step_data.shape[1]
+    fill_normals_at(rng, z, n, m)
     for i in range(n):
         acc = 0.0
-        for k in range(width):
-            acc += step_data[i, k] * z[step_cols[i, k]]
+        for k in range(step_ptr[i], step_ptr[i + 1]):
+            acc += step_data[k] * z[step_cols[k]]
         xf[i] = acc
-    width = out_data.shape[1]
     for r in range(y.shape[0]):
         acc = 0.0
-        for k in range(width):
-            acc += out_data[r, k] * xf[out_cols[r, k]]
+        for k in range(out_ptr[r], out_ptr[r + 1]):
+            acc += out_data[k] * xf[out_cols[k]]
         y[r] = acc

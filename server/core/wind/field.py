@@ -97,8 +97,9 @@ class WindField:
     def _off_turbulence(self) -> None:
         self.turbulence = None
         self.wf[L.WF_TURB_ON] = 0.0
-        self._turb_args = (np.zeros(1), 0, np.zeros((1, 1)), np.zeros((1, 1), np.int64), np.zeros((6, 1)),
-                           np.zeros((6, 1), np.int64), np.zeros(6, np.uint64), np.zeros(1), np.zeros(6))
+        self._turb_args = (np.zeros(1), 0, np.zeros(0), np.zeros(0, np.int64), np.zeros(2, np.int64), np.zeros(0),
+                           np.zeros(0, np.int64), np.zeros(7, np.int64), np.zeros(6, np.uint64), np.zeros(1),
+                           np.zeros(6))
 
     def start_gust(self, gradient_m: float, amplitude_mps, axis: str, altitude_m: float,
                    airspeed_mps: float = 200.0) -> dict:

@@ -74,7 +74,7 @@ def _gust_gradient(wf, s):
 
 
 @kernel
-def update_wind(x, u, dt, wf, tx, tm, sd, sc, od, oc, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
+def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
                 force_work):
     """Steps 1-4 of the module docstring: refresh u's wind channels (and the station increments)."""
     k = I.wind_index(u.shape[0])
@@ -87,7 +87,7 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, od, oc, rng, tscr, ty, st_x, st_sh
         airspeed = max(math.sqrt(ua * ua + va * va + wa * wa), 1.0)
     tu = tv = tw = tp = tq = tr = 0.0
     if wf[WF_TURB_ON] != 0.0:
-        filter_step(tx, tm, sd, sc, od, oc, rng, tscr, ty)
+        filter_step(tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty)
         tu, tv, tw, tp, tq, tr = ty[0], ty[1], ty[2], ty[3], ty[4], ty[5]
     if active:
         wf[WF_GUST_S] += airspeed * dt
@@ -148,7 +148,7 @@ def update_wind(x, u, dt, wf, tx, tm, sd, sc, od, oc, rng, tscr, ty, st_x, st_sh
 
 @kernel
 def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds, wf, tx, tm, sd,
-                       sc, od, oc, rng, tscr, ty, st_x, st_shares, st_buf, st_w):
+                       sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w):
     """server.core.flat.steps_checked with the wind refreshed before every step."""
     check_inputs(u_applied, flat_params)
     nc = u_command.shape[0]
@@ -158,7 +158,7 @@ def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat
     for step in range(n):
         for i in range(n_states):
             ws.x_prev[i] = x[i]
-        update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, od, oc, rng, tscr, ty, st_x, st_shares, st_buf,
+        update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf,
                     st_w, ws.force_work)
         actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
         rk4_step(x, u_applied, dt, p, ws)

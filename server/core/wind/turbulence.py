@@ -95,6 +95,6 @@ class Turbulence:
 
 
 @kernel
-def _run(x, m, sd, sc, od, oc, rng, scratch, out):
+def _run(x, m, sd, sc, sp, od, oc, op, rng, scratch, out):
     for k in range(out.shape[0]):
-        discrete.filter_step(x, m, sd, sc, od, oc, rng, scratch, out[k])
+        discrete.filter_step(x, m, sd, sc, sp, od, oc, op, rng, scratch, out[k])
