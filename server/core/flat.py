@@ -16,7 +16,7 @@ import numpy as np
 from flexflight.server.core import inputs as I
 from flexflight.server.core import params as P
 from flexflight.server.core import state as S
-from flexflight.server.core.jit import kernel
+from flexflight.server.core.jit import inline_kernel, kernel
 from flexflight.server.core.eom import N_WORK_ROWS, scratch_width
 from flexflight.server.core.envelope import violation
 from flexflight.server.core.rk4 import Workspace, actuate, rk4_step, rk4_steps
@@ -122,6 +122,22 @@ def steps(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws):
     )
 
 
+@inline_kernel
+def checked_step(x, u_applied, u_command, limits, dt, p, ws, env_bounds):
+    """One actuator + RK4 step, undone if it leaves the envelope: returns the violation code (0: kept)."""
+    nc = u_command.shape[0]
+    n_states = x.shape[0]
+    for i in range(n_states):
+        ws.x_prev[i] = x[i]
+    actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
+    rk4_step(x, u_applied, dt, p, ws)
+    code = violation(x, env_bounds)
+    if code != 0:
+        for i in range(n_states):
+            x[i] = ws.x_prev[i]
+    return code
+
+
 @kernel
 def steps_checked(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, env_bounds):
     """Like `steps`, but stops at the first state outside the envelope.
@@ -130,18 +146,10 @@ def steps_checked(x, u_applied, u_command, limits, dt, n, flat_params, flat_ws, 
     last good state (the one before the offending step).
     """
     check_inputs(u_applied, flat_params)
-    nc = u_command.shape[0]
     p = params_view(flat_params)
     ws = workspace_view(flat_ws, x.shape[0])
-    n_states = x.shape[0]
     for step in range(n):
-        for i in range(n_states):
-            ws.x_prev[i] = x[i]
-        actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
-        rk4_step(x, u_applied, dt, p, ws)
-        code = violation(x, env_bounds)
+        code = checked_step(x, u_applied, u_command, limits, dt, p, ws, env_bounds)
         if code != 0:
-            for i in range(n_states):
-                x[i] = ws.x_prev[i]
             return step, code
     return n, 0

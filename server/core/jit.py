@@ -73,6 +73,10 @@ def _jit(**options):
 
 
 kernel = _jit(nogil=True, fastmath=False, error_model="numpy", _nrt=False)
+# The same, inlined into its callers by numba itself: for the per-step parts of a loop that take many
+# arrays (the wind loop's update_wind, 21 of them), which LLVM did not inline and which cost 35 ns a
+# step in argument passing alone.
+inline_kernel = _jit(nogil=True, fastmath=False, error_model="numpy", _nrt=False, inline="always")
 
 
 # For the generalized-force dot products only: allowing reassociation lets the

@@ -35,7 +35,7 @@ import scipy.linalg
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from flexflight.server.core.jit import kernel
+from flexflight.server.core.jit import inline_kernel, kernel
 from flexflight.server.core.wind.prng import fill_normals, fill_normals_at
 from flexflight.server.core.wind.spectra import Transfer
 
@@ -190,7 +190,7 @@ def initial_state(disc: Discrete, rng: np.ndarray) -> np.ndarray:
     return root @ z
 
 
-@kernel
+@inline_kernel
 def filter_step(xf, m, step_data, step_cols, step_ptr, out_data, out_cols, out_ptr, rng, scratch, y):
     """x <- [Ad | Ld] [x; e] (e: m standard normals), then y = C x.  CSR matrices; scratch: n + m."""
     n = xf.shape[0]

@@ -28,10 +28,8 @@ import math
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.core.eom import W_GUST_D_ALPHA
-from flexflight.server.core.envelope import violation
-from flexflight.server.core.flat import check_inputs, params_view, workspace_view
-from flexflight.server.core.jit import kernel
-from flexflight.server.core.rk4 import actuate, rk4_step
+from flexflight.server.core.flat import check_inputs, checked_step, params_view, workspace_view
+from flexflight.server.core.jit import inline_kernel, kernel
 from flexflight.server.core.wind.discrete import filter_step
 from flexflight.server.core.wind.gust import one_minus_cos
 from flexflight.server.core.wind.stations import delayed, push, row_increments
@@ -73,7 +71,7 @@ def _gust_gradient(wf, s):
     return d, 0.0
 
 
-@kernel
+@inline_kernel
 def update_wind(x, u, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w,
                 force_work):
     """Steps 1-4 of the module docstring: refresh u's wind channels (and the station increments)."""
@@ -151,20 +149,13 @@ def steps_checked_wind(x, u_applied, u_command, limits, dt, n, flat_params, flat
                        sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf, st_w):
     """server.core.flat.steps_checked with the wind refreshed before every step."""
     check_inputs(u_applied, flat_params)
-    nc = u_command.shape[0]
     p = params_view(flat_params)
     ws = workspace_view(flat_ws, x.shape[0])
-    n_states = x.shape[0]
     for step in range(n):
-        for i in range(n_states):
-            ws.x_prev[i] = x[i]
+        # (update_wind reads x and writes only u and the held station rows, so it may come first)
         update_wind(x, u_applied, dt, wf, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty, st_x, st_shares, st_buf,
                     st_w, ws.force_work)
-        actuate(u_applied, u_command, limits[0:nc], limits[nc : 2 * nc], limits[2 * nc : 3 * nc], dt)
-        rk4_step(x, u_applied, dt, p, ws)
-        code = violation(x, env_bounds)
+        code = checked_step(x, u_applied, u_command, limits, dt, p, ws, env_bounds)
         if code != 0:
-            for i in range(n_states):
-                x[i] = ws.x_prev[i]
             return step, code
     return n, 0
