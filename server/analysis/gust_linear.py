@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexflight.server.analysis import reduce as R
-from flexflight.server.analysis.linear import LONGITUDINAL_RIGID, LinearModel
+from flexflight.server.analysis.linear import LONGITUDINAL_RIGID, LinearModel, central_jacobian
 from flexflight.server.analysis.trim import TrimResult
 from flexflight.server.core import eom
 from flexflight.server.core import inputs as I
@@ -99,19 +99,7 @@ def gust_linear_model(vehicle: Vehicle, trim_result: TrimResult, relative_step: 
 
     d0 = np.zeros(len(in_names))
 
-    def jac(vector, which):
-        h = relative_step * np.maximum(1.0, np.abs(vector))
-        cols = []
-        for i in range(vector.size):
-            plus, minus = vector.copy(), vector.copy()
-            plus[i] += h[i]
-            minus[i] -= h[i]
-            fp = f(plus, d0) if which == "x" else f(x0, plus)
-            fm = f(minus, d0) if which == "x" else f(x0, minus)
-            cols.append((fp - fm) / (2 * h[i]))
-        return np.array(cols).T
-
-    jx, jd = jac(x0, "x"), jac(d0, "d")
+    jx, jd = central_jacobian(f, x0, d0, "x", relative_step), central_jacobian(f, x0, d0, "u", relative_step)
     work[eom.W_GUST_D_ALPHA, :] = 0.0
     full = LinearModel(jx[:nx], jd[:nx], jx[nx:], jd[nx:], tuple(S.state_names(n)), tuple(in_names),
                        tuple(out_names))

@@ -79,6 +79,23 @@ def _steps(x: np.ndarray, relative: float) -> np.ndarray:
     return relative * np.maximum(1.0, np.abs(x))
 
 
+def central_jacobian(f, x0: np.ndarray, u0: np.ndarray, which: str, relative_step: float,
+                     n_columns: int | None = None) -> np.ndarray:
+    """d f(x, u) / d x (which "x") or d u ("u") at (x0, u0), by central differences of steps
+    relative_step * max(1, |value|); the first n_columns columns (default: all)."""
+    vector = x0 if which == "x" else u0
+    h = _steps(vector, relative_step)
+    cols = []
+    for i in range(vector.size if n_columns is None else n_columns):
+        plus, minus = vector.copy(), vector.copy()
+        plus[i] += h[i]
+        minus[i] -= h[i]
+        fp = f(plus, u0) if which == "x" else f(x0, plus)
+        fm = f(minus, u0) if which == "x" else f(x0, minus)
+        cols.append((fp - fm) / (2 * h[i]))
+    return np.array(cols).T
+
+
 def linearize(vehicle: Vehicle, trim_result: TrimResult, relative_step: float = 1e-6) -> LinearModel:
     """Jacobians of (x_dot, y) with respect to (x, u) at the trim point."""
     params = core_params(vehicle)
@@ -93,20 +110,8 @@ def linearize(vehicle: Vehicle, trim_result: TrimResult, relative_step: float = 
         eom.outputs(x, u, params, y, xdot, work)  # also fills xdot
         return np.concatenate([xdot, x, y])
 
-    def jac(vector, other, which, n_columns):
-        h = _steps(vector, relative_step)
-        cols = []
-        for i in range(n_columns):
-            plus, minus = vector.copy(), vector.copy()
-            plus[i] += h[i]
-            minus[i] -= h[i]
-            fp = f(plus, other) if which == "x" else f(other, plus)
-            fm = f(minus, other) if which == "x" else f(other, minus)
-            cols.append((fp - fm) / (2 * h[i]))
-        return np.array(cols).T
-
-    jx = jac(x0, u0, "x", nx)
-    ju = jac(u0, x0, "u", nu)  # the actuated inputs; wind and gust channels are not model inputs here
+    jx = central_jacobian(f, x0, u0, "x", relative_step, nx)
+    ju = central_jacobian(f, x0, u0, "u", relative_step, nu)  # the actuated inputs, not wind and gust channels
     A, B = jx[:nx], ju[:nx]
     C, D = jx[nx:], ju[nx:]
     state_names = tuple(S.state_names(n))
