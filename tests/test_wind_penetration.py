@@ -47,24 +47,28 @@ def test_each_station_meets_the_gust_its_distance_over_v_later(glider):
     assert abs(first["cg"] - (1 + x0 / (v * sim.dt))) <= 1.0
 
 
-def test_nonlinear_one_minus_cos_response_matches_the_linear_model(glider):
-    sim = Simulation(glider)
+def one_minus_cos_responses(vehicle, h, u, output, out_index, n=3000):
+    """(nonlinear, linear) change of an output over n steps after a vertical 1-cos gust enters the nose:
+    the Simulation step by step, and the linear gust model's frequency response applied to the gust
+    the nose meets, w = -U/2 (1 - cos(pi s / H)) from t = 0 (the first step's start)."""
+    sim = Simulation(vehicle)
     y0 = sim.outputs().copy()
-    sim.wind.start_gust(H, U, "vertical", y0[S.OUT_ALT], y0[S.OUT_AIRSPEED])
-    n = 3000
-    nz = np.zeros(n)
+    sim.wind.start_gust(h, u, "vertical", y0[S.OUT_ALT], y0[S.OUT_AIRSPEED])
+    nonlinear = np.zeros(n)
     for k in range(n):
         sim.step(1)
-        nz[k] = sim.outputs()[S.OUT_NZ] - y0[S.OUT_NZ]
-    model = gust_linear_model(glider, sim.trim_result)
-    # Linear: the nose meets w = -U/2 (1 - cos(pi s / H)) from t = 0 (the first step's start).
+        nonlinear[k] = sim.outputs()[out_index] - y0[out_index]
+    model = gust_linear_model(vehicle, sim.trim_result)
     m, dt = 1 << 16, sim.dt
-    t = np.arange(m) * dt
-    s = model.airspeed_mps * t
-    w = -0.5 * U * (1 - np.cos(np.pi * s / H)) * (s <= 2 * H)
+    s = model.airspeed_mps * np.arange(m) * dt
+    w = -0.5 * u * (1 - np.cos(np.pi * s / h)) * (s <= 2 * h)
     omega = 2 * np.pi * np.fft.rfftfreq(m, dt)
-    lin = np.fft.irfft(np.fft.rfft(w) * vertical_response(model, "nz_g", np.maximum(omega, 1e-9)), m)
-    lin = lin[1 : n + 1]  # the state after step k+1 sees the air sampled at the start of each step
+    lin = np.fft.irfft(np.fft.rfft(w) * vertical_response(model, output, np.maximum(omega, 1e-9)), m)
+    return nonlinear, lin[1 : n + 1]  # the state after step k+1 sees the air sampled at the start of each step
+
+
+def test_nonlinear_one_minus_cos_response_matches_the_linear_model(glider):
+    nz, lin = one_minus_cos_responses(glider, H, U, "nz_g", S.OUT_NZ)
     peak = np.max(np.abs(lin))
     assert peak > 0.01  # a visible response
     assert np.max(np.abs(nz - lin)) < 0.01 * peak, np.max(np.abs(nz - lin)) / peak
@@ -73,22 +77,7 @@ def test_nonlinear_one_minus_cos_response_matches_the_linear_model(glider):
 def test_uniform_airframe_one_minus_cos_matches_the_linear_model():
     """The B-1 (uniform: the gust's gradient acts as q_g): nonlinear vs linear, 1 % of the peak (measured 0.15 %)."""
     b1 = load_vehicle(REPO / "vehicles" / "waszak_schmidt_b1.yaml")
-    sim = Simulation(b1)
-    y0 = sim.outputs().copy()
-    h, u = 30.0, 0.5
-    sim.wind.start_gust(h, u, "vertical", y0[S.OUT_ALT], y0[S.OUT_AIRSPEED])
-    n = 3000
-    q = np.zeros(n)
-    for k in range(n):
-        sim.step(1)
-        q[k] = sim.outputs()[S.OUT_Q_COCKPIT] - y0[S.OUT_Q_COCKPIT]
-    model = gust_linear_model(b1, sim.trim_result)
-    m, dt = 1 << 16, sim.dt
-    s = model.airspeed_mps * np.arange(m) * dt
-    w = -0.5 * u * (1 - np.cos(np.pi * s / h)) * (s <= 2 * h)
-    omega = 2 * np.pi * np.fft.rfftfreq(m, dt)
-    resp = vertical_response(model, "q_cockpit_radps", np.maximum(omega, 1e-9))
-    lin = np.fft.irfft(np.fft.rfft(w) * resp, m)[1 : n + 1]
+    q, lin = one_minus_cos_responses(b1, 30.0, 0.5, "q_cockpit_radps", S.OUT_Q_COCKPIT)
     assert np.max(np.abs(q - lin)) < 0.01 * np.max(np.abs(lin))
 
 
