@@ -147,6 +147,21 @@ Dryden u filter variance doubled:
   replace: ["hu = _tf([su * np.sqrt(2 * tu / np.pi)], [tu, 1.0])", "hu = _tf([su * np.sqrt(4 * tu / np.pi)], [tu, 1.0])"]
   tests: tests/test_wind_turbulence.py::test_variance_is_sigma_squared
 
+ziggurat tail too heavy:
+  file: server/core/wind/prng.py
+  replace: ["a = -math.log(_unit(b1)) / ZIG_R", "a = -math.log(_unit(b1)) / (0.8 * ZIG_R)"]
+  tests: tests/test_wind_turbulence.py::test_normals_are_standard_normal
+
+gust arrows drawn against the gust:
+  file: clients/record/air.py
+  replace: ["vectors[:, 1:] = scale * rows[:, 1:]", "vectors[:, 1:] = -scale * rows[:, 1:]"]
+  tests: tests/test_wind_record.py::test_gust_in_the_3d_view_from_a_real_server
+
+gust rows of a station vehicle all at the nose:
+  file: server/core/wind/field.py
+  replace: ["places = [(float(x), s - (float(wf[L.WF_X_NOSE]) - float(x))) for x in self.st_x] or [(0.0, s)]", "places = [(float(x), s) for x in self.st_x] or [(0.0, s)]"]
+  tests: tests/test_wind_record.py::test_gust_rows_are_the_penetrating_one_minus_cos
+
 scaled clock speed ignored:
   file: server/runtime/server.py
   replace: ["speed = 1.0 if clock == P.CLOCK_FAST else speed", "speed = 1.0"]
