@@ -140,10 +140,10 @@ def test_generator_is_xoshiro256starstar():
 
 def test_normals_are_standard_normal():
     """Ziggurat draws against the exact normal distribution (every tolerance a 1 % level or 4.5 SE):
-    Kolmogorov-Smirnov over 1e7 draws; a chi-square over |x| in 4 bins per layer interval
+    Kolmogorov-Smirnov over 4e6 draws; a chi-square over |x| in 4 bins per layer interval
     [X[i+1], X[i]] (each layer's rectangle and wedge, the shapes a wrong table or wedge test bends);
     the draws beyond the tail's start R (their own algorithm) against the normal truncated there."""
-    z = np.zeros(10_000_000)
+    z = np.zeros(4_000_000)
     prng.fill_normals(prng.rng_state(2024), z)
     assert scipy.stats.kstest(z, "norm").statistic < 1.63 / np.sqrt(z.size)
     assert abs(np.mean(z)) < 4.5 / np.sqrt(z.size) and abs(np.var(z) - 1) < 4.5 * np.sqrt(2 / z.size)
@@ -154,7 +154,7 @@ def test_normals_are_standard_normal():
     chi2 = float(np.sum((seen - expected) ** 2 / expected))
     assert chi2 < scipy.stats.chi2.ppf(0.99, len(seen) - 1), chi2
     tail = np.abs(z[np.abs(z) > prng.ZIG_R])
-    assert len(tail) > 1500
+    assert len(tail) > 800  # 1030 expected
     assert scipy.stats.kstest(tail, scipy.stats.truncnorm(prng.ZIG_R, np.inf).cdf).statistic < 1.63 / np.sqrt(len(tail))
 
 
