@@ -26,7 +26,7 @@ def test_empty_request_reads_settings_and_info_describes_them(windy):
         assert info["disturbance"]["turbulence"]["model"] == "off" and "MIL-F-8785C" in info["disturbance"]["models"]
         assert "rigid-body terms only" in info["nz_cockpit"]
         names = {f["name"] for f in info["state_fields"]}
-        assert {"wind_ned_mps", "sensors.nz_cockpit_g"} <= names
+        assert {"wind_ned_mps", "gust_body_mps", "sensors.nz_cockpit_g"} <= names
 
 
 def test_turbulence_reply_carries_parameters_and_state_has_the_wind(windy):
