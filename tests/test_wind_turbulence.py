@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import scipy.signal
 import scipy.stats
+from scipy.special import ndtri
 
 from flexflight.server.core.wind import milspec, prng, spectra
 from flexflight.server.core.wind.turbulence import Turbulence, TurbulenceSettings
@@ -139,32 +140,25 @@ def test_generator_is_xoshiro256starstar():
 
 
 def test_normals_are_standard_normal():
-    """Ziggurat draws against the exact normal distribution (every tolerance a 1 % level or 4.5 SE):
-    Kolmogorov-Smirnov over 4e6 draws; a chi-square over |x| in 4 bins per layer interval
-    [X[i+1], X[i]] (each layer's rectangle and wedge, the shapes a wrong table or wedge test bends);
-    the draws beyond the tail's start R (their own algorithm) against the normal truncated there."""
+    """Draws against the exact normal distribution (each tolerance a 1 % level or 4.5 SE):
+    Kolmogorov-Smirnov over 4e6 draws, a chi-square over 1000 equiprobable bins, and the draws
+    beyond 3.5 (the inverse CDF's tail branch) against the normal truncated there."""
     z = np.zeros(4_000_000)
     prng.fill_normals(prng.rng_state(2024), z)
     assert scipy.stats.kstest(z, "norm").statistic < 1.63 / np.sqrt(z.size)
     assert abs(np.mean(z)) < 4.5 / np.sqrt(z.size) and abs(np.var(z) - 1) < 4.5 * np.sqrt(2 / z.size)
-    x = prng.ZIG_X[1:][::-1]  # 0 = X[256] < X[255] < ... < X[1] = R
-    edges = np.concatenate([np.linspace(x[k], x[k + 1], 5)[:-1] for k in range(len(x) - 1)] + [[x[-1], np.inf]])
-    seen, _ = np.histogram(np.abs(z), edges)
-    expected = 2 * z.size * np.diff(scipy.stats.norm.cdf(edges))
-    chi2 = float(np.sum((seen - expected) ** 2 / expected))
-    assert chi2 < scipy.stats.chi2.ppf(0.99, len(seen) - 1), chi2
-    tail = np.abs(z[np.abs(z) > prng.ZIG_R])
-    assert len(tail) > 800  # 1030 expected
-    assert scipy.stats.kstest(tail, scipy.stats.truncnorm(prng.ZIG_R, np.inf).cdf).statistic < 1.63 / np.sqrt(len(tail))
+    seen = np.bincount(np.minimum((scipy.stats.norm.cdf(z) * 1000).astype(int), 999), minlength=1000)
+    chi2 = float(np.sum((seen - z.size / 1000) ** 2 / (z.size / 1000)))
+    assert chi2 < scipy.stats.chi2.ppf(0.99, 999), chi2
+    tail = np.abs(z[np.abs(z) > 3.5])
+    assert len(tail) > 1500  # 1861 expected
+    assert scipy.stats.kstest(tail, scipy.stats.truncnorm(3.5, np.inf).cdf).statistic < 1.63 / np.sqrt(len(tail))
 
 
-def test_ziggurat_layers_have_equal_area():
-    """Each layer's rectangle X[i] (F[i+1] - F[i]) is V, and the base layer's rectangle plus the exact
-    tail area beyond R is V too: the tables partition the area under exp(-x^2/2)."""
-    x, f = prng.ZIG_X, prng.ZIG_F
-    np.testing.assert_allclose(x[1:-1] * (f[2:] - f[1:-1]), prng.ZIG_V, rtol=1e-9)
-    tail = np.sqrt(2 * np.pi) * scipy.stats.norm.sf(prng.ZIG_R)
-    np.testing.assert_allclose(prng.ZIG_R * f[1] + tail, prng.ZIG_V, rtol=1e-9)
+def test_inverse_normal_cdf_accuracy():
+    p = np.concatenate([np.logspace(-300, -1, 500), np.linspace(0.01, 0.99, 2001), 1 - np.logspace(-16, -1, 500)])
+    x = np.array([prng.inverse_normal_cdf(v) for v in p])
+    assert np.max(np.abs(x - ndtri(p)) / np.maximum(np.abs(ndtri(p)), 1e-300)) < 1.2e-9
 
 
 @pytest.mark.parametrize("bad", [-1, 2**64, 1.5, "3", True])

@@ -147,9 +147,9 @@ Dryden u filter variance doubled:
   replace: ["hu = _tf([su * np.sqrt(2 * tu / np.pi)], [tu, 1.0])", "hu = _tf([su * np.sqrt(4 * tu / np.pi)], [tu, 1.0])"]
   tests: tests/test_wind_turbulence.py::test_variance_is_sigma_squared
 
-ziggurat tail too heavy:
+normal deviates' tail too heavy:
   file: server/core/wind/prng.py
-  replace: ["a = -math.log(_unit(b1)) / ZIG_R", "a = -math.log(_unit(b1)) / (0.8 * ZIG_R)"]
+  replace: ["q = math.sqrt(-2.0 * math.log(p if p < 0.5 else 1.0 - p))", "q = math.sqrt(-2.2 * math.log(p if p < 0.5 else 1.0 - p))"]
   tests: tests/test_wind_turbulence.py::test_normals_are_standard_normal
 
 gust arrows drawn against the gust:

@@ -1,4 +1,4 @@
-"""A seeded random generator usable inside numba kernels: xoshiro256** + ziggurat normals.
+"""A seeded random generator usable inside numba kernels: xoshiro256** + inverse-CDF normals.
 
 numba's own np.random keeps one hidden generator per thread, shared by every
 simulation in the process; lockstep runs and ensembles need a generator that
@@ -8,9 +8,9 @@ lives in the caller's state.  The state is a uint64 array of 6:
 
 s0..s3: xoshiro256** (Blackman & Vigna 2018, "Scrambled linear pseudorandom
 number generators", reference code at prng.di.unimi.it); seeded with
-SplitMix64 as its authors recommend.  Normals by the ziggurat method (see
-`normal`): no spare value needs keeping, so one seed gives one sequence bit
-for bit.
+SplitMix64 as its authors recommend.  Normals by inversion of the normal CDF
+(see `inverse_normal_cdf`), one uniform each, so one seed gives one sequence
+bit for bit and no spare value needs keeping.
 """
 
 import math
@@ -82,57 +82,44 @@ def uniform(s):
     return _unit(next_u64(s))
 
 
-# Normals by the ziggurat method (G. Marsaglia & W. W. Tsang 2000, "The ziggurat method for generating
-# random variables", J. Statistical Software 5(8)), 256 layers, with the layer index, the sign and the
-# uniform from separate bits of one 64-bit output (as J. A. Doornik 2005, "An improved ziggurat method to
-# generate normal random samples", recommends: no correlation between layer and value).  98.8 % of draws
-# take one output, one multiply and one compare: 4.6 ns a normal against 6.8 ns by inverting the normal CDF
-# (Acklam 2003's approximation), measured on this project's 2-core machine.  f(x) = exp(-x^2 / 2)
-# (unnormalized); every layer has the area V.
-ZIG_LAYERS = 256
-ZIG_R = 3.6541528853610088  # start of the tail, for 256 layers (Marsaglia & Tsang, section 3)
-ZIG_V = 4.92867323399e-3  # area of each layer
+# Acklam's rational approximation of the inverse normal CDF (P. J. Acklam,
+# "An algorithm for computing the inverse normal cumulative distribution
+# function", 2003): relative error below 1.15e-9 everywhere; the central
+# region (95 % of draws) needs no transcendental function.
+_A = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
+      -3.066479806614716e01, 2.506628277459239e00)
+_B = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
+      -1.328068155288572e01)
+_C = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
+      4.374664141464968e00, 2.938163982698783e00)
+_D = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
+P_LOW = 0.02425
 
 
-def _ziggurat_tables() -> tuple[np.ndarray, np.ndarray]:
-    """X[0] = V / f(R) (the base layer's width with its tail folded in), X[1] = R, X[i+1] from
-    V = X[i] (f(X[i+1]) - f(X[i])), X[256] = 0; F = f(X)."""
-    f = lambda x: math.exp(-0.5 * x * x)  # noqa: E731
-    x = [ZIG_V / f(ZIG_R), ZIG_R]
-    for _ in range(2, ZIG_LAYERS):
-        x.append(math.sqrt(-2.0 * math.log(ZIG_V / x[-1] + f(x[-1]))))
-    x.append(0.0)
-    return np.array(x), np.array([f(v) for v in x])
-
-
-ZIG_X, ZIG_F = _ziggurat_tables()
+@kernel
+def inverse_normal_cdf(p):
+    """x with Phi(x) = p, 0 < p < 1 (Acklam 2003)."""
+    if p < P_LOW or p > 1.0 - P_LOW:
+        q = math.sqrt(-2.0 * math.log(p if p < 0.5 else 1.0 - p))
+        x = (((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5]) / (
+            (((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0)
+        return x if p < 0.5 else -x
+    q = p - 0.5
+    r = q * q
+    return (((((_A[0] * r + _A[1]) * r + _A[2]) * r + _A[3]) * r + _A[4]) * r + _A[5]) * q / (
+        ((((_B[0] * r + _B[1]) * r + _B[2]) * r + _B[3]) * r + _B[4]) * r + 1.0)
 
 
 @kernel
 def _normal(s0, s1, s2, s3):
-    """One ziggurat normal from a state in registers: (value, new state)."""
-    while True:
-        bits, s0, s1, s2, s3 = _xoshiro(s0, s1, s2, s3)
-        i = int(bits & np.uint64(0xFF))
-        negative = ((bits >> np.uint64(8)) & np.uint64(1)) != np.uint64(0)
-        x = _unit(bits) * ZIG_X[i]  # the uniform from bits 11..63
-        if x < ZIG_X[i + 1]:  # inside the layer's rectangle that lies under the curve
-            return (-x if negative else x), s0, s1, s2, s3
-        if i == 0:  # the tail beyond R (Marsaglia 1964): x = R + a, a ~ exp(R) conditioned on the curve
-            while True:
-                b1, s0, s1, s2, s3 = _xoshiro(s0, s1, s2, s3)
-                b2, s0, s1, s2, s3 = _xoshiro(s0, s1, s2, s3)
-                a = -math.log(_unit(b1)) / ZIG_R
-                if -2.0 * math.log(_unit(b2)) > a * a:
-                    return (-(ZIG_R + a) if negative else ZIG_R + a), s0, s1, s2, s3
-        b1, s0, s1, s2, s3 = _xoshiro(s0, s1, s2, s3)
-        if ZIG_F[i] + (ZIG_F[i + 1] - ZIG_F[i]) * _unit(b1) < math.exp(-0.5 * x * x):  # the wedge
-            return (-x if negative else x), s0, s1, s2, s3
+    """One normal from a state in registers (the inverse CDF of one uniform): (value, new state)."""
+    bits, s0, s1, s2, s3 = _xoshiro(s0, s1, s2, s3)
+    return inverse_normal_cdf(_unit(bits)), s0, s1, s2, s3
 
 
 @kernel
 def normal(s):
-    """Standard normal deviate (ziggurat, see above); a value may take more than one output."""
+    """Standard normal deviate: the inverse CDF of one uniform (one output per deviate)."""
     x, s[0], s[1], s[2], s[3] = _normal(s[0], s[1], s[2], s[3])
     return x
 
