@@ -199,9 +199,15 @@ def filter_step(xf, m, step_data, step_cols, step_ptr, out_data, out_cols, out_p
         z[i] = xf[i]
     fill_normals_at(rng, z, n, m)
     for i in range(n):
+        lo, hi = step_ptr[i], step_ptr[i + 1]
         acc = 0.0
-        for k in range(step_ptr[i], step_ptr[i + 1]):
-            acc += step_data[k] * z[step_cols[k]]
+        if hi - lo == 3:  # every modal von Karman row (its pole and two noises): unrolled, 20 ns of 157 a step
+            acc += step_data[lo] * z[step_cols[lo]]
+            acc += step_data[lo + 1] * z[step_cols[lo + 1]]
+            acc += step_data[lo + 2] * z[step_cols[lo + 2]]
+        else:
+            for k in range(lo, hi):
+                acc += step_data[k] * z[step_cols[k]]
         xf[i] = acc
     for r in range(y.shape[0]):
         acc = 0.0
