@@ -28,6 +28,16 @@ def start_recorder(srv, out, *extra) -> subprocess.Popen:
     return proc
 
 
+def start_lockstep_recording(srv, c, out, n_steps: int):
+    """Pause, collect every published state, take one step, then start a recorder that stops after
+    n_steps more: (states seen, the first state, the recorder process)."""
+    c.pause()
+    seen: list = []
+    c.subscribe_state(callback=seen.append)
+    start = c.step(1)
+    return seen, start, start_recorder(srv, out, "--until-t", f"{start['t'] + n_steps * 1e-3 - 1e-6:.6f}")
+
+
 def finish(proc, timeout=30) -> str:
     try:
         out, _ = proc.communicate(timeout=timeout)
@@ -51,14 +61,9 @@ def test_lockstep_run_recorded_exactly(server_process, tmp_path):
     srv = server_process("--paused", name="rec")
     out = tmp_path / "lockstep.rrd"
     with srv.client() as c:
-        c.pause()
-        seen = []
-        c.subscribe_state(callback=seen.append)
-        start = c.step(1)
         n_steps = 1500
-        rec = None
+        seen, start, rec = start_lockstep_recording(srv, c, out, n_steps)
         try:
-            rec = start_recorder(srv, out, "--until-t", f"{start['t'] + n_steps * 1e-3 - 1e-6:.6f}")
             for _ in range(n_steps // 100):
                 last = c.step(100)
             text = finish(rec)

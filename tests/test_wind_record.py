@@ -19,7 +19,7 @@ from flexflight.server.core import state as S
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import load_vehicle
 from tests.test_record_log import make_state, record
-from tests.test_record_server import finish, start_recorder
+from tests.test_record_server import finish, start_lockstep_recording
 
 
 def test_wind_and_cockpit_load_factor_are_recorded(tmp_path):
@@ -84,12 +84,8 @@ def test_gust_in_the_3d_view_from_a_real_server(server_process, tmp_path):
     srv = server_process("--paused", "--vehicle", "straight_wing_elastic", name="gustrec")
     out = tmp_path / "gust.rrd"
     with srv.client() as c:
-        c.pause()
-        seen = []
-        c.subscribe_state(callback=seen.append)
-        start = c.step(1)
         n_before, n_total = 300, 2000
-        rec = start_recorder(srv, out, "--until-t", f"{start['t'] + n_total * 1e-3 - 1e-6:.6f}")
+        seen, start, rec = start_lockstep_recording(srv, c, out, n_total)
         try:
             c.step(n_before)
             w = c.wind({"gust": {"gradient_m": 20.0, "amplitude_mps": 4.0}})
