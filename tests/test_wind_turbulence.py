@@ -12,6 +12,7 @@ over 100 segments, so its scatter is about 0.4 dB and a median error over
 import numpy as np
 import pytest
 import scipy.signal
+import scipy.stats
 from scipy.special import ndtri
 
 from flexflight.server.core.wind import milspec, prng, spectra
@@ -136,6 +137,22 @@ def _xoshiro_reference(seed, count):
 def test_generator_is_xoshiro256starstar():
     state = prng.rng_state(12345)
     assert [int(prng.next_u64(state)) for _ in range(50)] == _xoshiro_reference(12345, 50)
+
+
+def test_normals_are_standard_normal():
+    """Draws against the exact normal distribution (each tolerance a 1 % level or 4.5 SE):
+    Kolmogorov-Smirnov over 4e6 draws, a chi-square over 1000 equiprobable bins, and the draws
+    beyond 3.5 (the inverse CDF's tail branch) against the normal truncated there."""
+    z = np.zeros(4_000_000)
+    prng.fill_normals(prng.rng_state(2024), z)
+    assert scipy.stats.kstest(z, "norm").statistic < 1.63 / np.sqrt(z.size)
+    assert abs(np.mean(z)) < 4.5 / np.sqrt(z.size) and abs(np.var(z) - 1) < 4.5 * np.sqrt(2 / z.size)
+    seen = np.bincount(np.minimum((scipy.stats.norm.cdf(z) * 1000).astype(int), 999), minlength=1000)
+    chi2 = float(np.sum((seen - z.size / 1000) ** 2 / (z.size / 1000)))
+    assert chi2 < scipy.stats.chi2.ppf(0.99, 999), chi2
+    tail = np.abs(z[np.abs(z) > 3.5])
+    assert len(tail) > 1500  # 1861 expected
+    assert scipy.stats.kstest(tail, scipy.stats.truncnorm(3.5, np.inf).cdf).statistic < 1.63 / np.sqrt(len(tail))
 
 
 def test_inverse_normal_cdf_accuracy():
