@@ -15,9 +15,11 @@ import numpy as np
 from flexflight.server.core import envelope as E
 from flexflight.server.core import params as P
 from flexflight.server.core import state as S
+from flexflight.server.core.eom import N_WORK_ROWS as E_WORK_ROWS
 from flexflight.server.core.flat import HEADER, field_sizes
 from flexflight.server.core.jit import _jit
-from flexflight.server.ensemble.kernel import _record
+from flexflight.server.core.wind.loop import update_wind
+from flexflight.server.ensemble.kernel import _record, field_active, start_gust
 from flexflight.server.ensemble.lanes import LANES, derivatives, fast
 from flexflight.server.ensemble.members import Batch
 
@@ -62,21 +64,63 @@ def violations(x, env, code):
 
 
 @fast
+def air_update(step, x, ua, nc, dt, air_on, wf, gust_wf, gust_step, tx, tm, sd, sc, sp, od, oc, op, rng, tscr, ty,
+               sizes, st_x, st_shares, st_buf, st_w, windy, xrow, urow, fw):
+    """The core's update_wind for each lane with air (scalar per lane: it is a few hundred flops a step)."""
+    nx, nu = x.shape[0], ua.shape[0]
+    for l in range(x.shape[1]):
+        if air_on[l] == 0:
+            continue
+        wfl = wf[l]
+        if step == gust_step[l]:
+            start_gust(wfl, gust_wf[l])
+        if not field_active(wfl):
+            continue
+        for i in range(nx):
+            xrow[i] = x[i, l]
+        for c in range(nu):
+            urow[c] = ua[c, l]
+        nf, ns, no, nscr = sizes[l, 0], sizes[l, 1], sizes[l, 2], sizes[l, 3]
+        update_wind(xrow, urow, dt, wfl, tx[l, :nf], tm[l], sd[l, :ns], sc[l, :ns], sp[l, :nf + 1], od[l, :no],
+                    oc[l, :no], op[l], rng[l], tscr[l, :nscr], ty[l], st_x[l], st_shares[l], st_buf[l], st_w[l], fw)
+        for c in range(nc, nu):
+            ua[c, l] = urow[c]
+        windy[l] = 1
+
+
+@fast
+def air_calm(ua, nc, wf, windy):
+    """Simulation.calm for a lane whose air has just gone still (its gust passed)."""
+    for l in range(ua.shape[1]):
+        if windy[l] != 0 and not field_active(wf[l]):
+            windy[l] = 0
+            for c in range(nc, ua.shape[0]):
+                ua[c, l] = 0.0
+
+
+@fast
 def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
                  co, fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
-                 urow, xdot, y, rec_row):
+                 urow, xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr,
+                 ty, sizes, st_x, st_shares, st_buf, st_w, windy, fw):
     nx, nc, nu, nl = x.shape[0], uc.shape[0], ua.shape[0], x.shape[1]
     n_updates = sched.shape[0]
     half, sixth = 0.5 * dt, dt / 6.0
+    any_air = False
+    for l in range(nl):
+        any_air = any_air or air_on[l] != 0
     for step in range(step0, step1):
         if step % spu == 0:
             j = min(step // spu, n_updates - 1)
             for c in range(nc):
                 for l in range(nl):
                     uc[c, l] = sched[j, c, l]
-            for c in range(nu - nc):
+            for c in range(nu - nc):  # a lane with air has its own loop for these channels
                 for l in range(nl):
-                    ua[nc + c, l] = dist[j, c, l]
+                    ua[nc + c, l] = dist[j, c, l] if air_on[l] == 0 else ua[nc + c, l]
+        if any_air:
+            air_update(step, x, ua, nc, dt, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng,
+                       tscr, ty, sizes, st_x, st_shares, st_buf, st_w, windy, xrow, urow, fw)
         for c in range(nc):  # actuators: clamp, rate limit (rk4.actuate)
             for l in range(nl):
                 target = min(max(uc[c, l], lim[c, l]), lim[nc + c, l])
@@ -102,6 +146,8 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
             for l in range(nl):
                 x[i, l] += sixth * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
         violations(x, env, code)
+        if any_air:
+            air_calm(ua, nc, wf, windy)
         for l in range(nl):
             if status[l] == 0 and code[l] != 0:
                 status[l] = code[l]
@@ -129,12 +175,15 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
 @_jit(parallel=True, nogil=True)
 def run_blocks(x, ua, uc, lim, env, cmd_table, wind_table, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm, co,
                fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow, urow,
-               xdot, y, rec_row):
+               xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr, ty,
+               sizes, st_x, st_shares, st_buf, st_w, windy, fw):
     for b in numba.prange(x.shape[0]):
         block_window(x[b], ua[b], uc[b], lim[b], env[b], cmd_table[b], wind_table[b], spu, record_every, dt, step0, step1,
                      sc[b], J[b], Ji[b], om[b], ze[b], mm[b], co[b], fad[b], fbd[b], k1[b], k2[b], k3[b], k4[b],
                      xt[b], xp[b], t[b], z[b], q[b], code[b], status[b], done[b], rec[b], flat_params[b], ws[b],
-                     xrow[b], urow[b], xdot[b], y[b], rec_row[b])
+                     xrow[b], urow[b], xdot[b], y[b], rec_row[b], air_on[b], wf[b], gust_wf[b], gust_step[b], tx[b],
+                     tm[b], sd[b], tsc[b], sp[b], od[b], oc[b], op[b], rng[b], tscr[b], ty[b], sizes[b], st_x[b],
+                     st_shares[b], st_buf[b], st_w[b], windy[b], fw[b])
 
 
 def to_lanes(a: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -145,6 +194,16 @@ def to_lanes(a: np.ndarray, n_blocks: int) -> np.ndarray:
         a = np.concatenate([a, np.repeat(a[m - (m % LANES or LANES): m - (m % LANES or LANES) + 1], pad, axis=0)])
     a = a.reshape((n_blocks, LANES) + a.shape[1:])
     return np.ascontiguousarray(np.moveaxis(a, 1, -1))
+
+
+def to_blocks(a: np.ndarray, n_blocks: int) -> np.ndarray:
+    """(M, ...) -> (blocks, LANES, ...), member-major inside a block, padded like to_lanes."""
+    m = a.shape[0]
+    pad = n_blocks * LANES - m
+    if pad:
+        first = m - (m % LANES or LANES)
+        a = np.concatenate([a, np.repeat(a[first:first + 1], pad, axis=0)])
+    return np.ascontiguousarray(a.reshape((n_blocks, LANES) + a.shape[1:]))
 
 
 def from_lanes(a: np.ndarray, m: int) -> np.ndarray:
@@ -176,6 +235,9 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
 
     if keep not in KEEP:
         raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
+    if batch.air.any and batch.air.has_stations:
+        raise ValueError("the vectorized kernel has no gust-penetration stations: run this vehicle's air with "
+                         "the exact kernel")
     names = batch.field_names()
     cols = np.arange(len(names)) if fields is None else np.array([_field_index(names, f) for f in fields])
     m, nx, nc, nu, nf = batch.size, batch.x.shape[1], batch.u_command.shape[1], batch.u_applied.shape[1], len(names)
@@ -194,6 +256,8 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
     ws = np.zeros((nb, flat.workspace_buffer(batch.n_modes, nc).size))
     xrow, urow, xdot = np.zeros((nb, nx)), np.zeros((nb, nu)), np.zeros((nb, nx))
     y, rec_row = np.zeros((nb, S.N_OUTPUTS)), np.zeros((nb, nf))
+    air = [to_blocks(a, nb) for a in batch.air.kernel_args()]
+    windy, fw = np.zeros((nb, LANES), dtype=np.int64), np.zeros((nb, E_WORK_ROWS, 1))
     window = max(record_every, (window_steps or 10_000) // record_every * record_every)
     first = np.zeros((m, nf))
     ws_m = np.zeros((m, ws.shape[1]))
@@ -212,7 +276,7 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
             rec = np.full((nb, n_rec, nf, LANES), np.nan)
             run_blocks(x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
                        sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
-                       urow, xdot, y, rec_row)
+                       urow, xdot, y, rec_row, *air, windy, fw)
             rows = from_lanes(rec, m)[:, :, cols]
             stats.add(rows)
             if chunks is not None:

@@ -3,7 +3,9 @@
 A `Member` says how one run differs from the base vehicle file: variant,
 stiffness (in vacuo frequencies scaled by k), structural damping, mass,
 flight condition (trim point), initial-state offsets from trim, the input
-(a maneuver, scaled by an amplitude factor) and a turbulence seed.
+(a maneuver, scaled by an amplitude factor) and the air it flies through
+(a steady body wind table, or turbulence, a 1-cos gust and a steady NED
+wind: server.ensemble.air).
 
 `pack` turns members into a `Batch`: plain arrays only (picklable, so a
 chunk of members can be shipped to a Dask worker and run there unchanged).
@@ -26,6 +28,7 @@ from flexflight.server.analysis.trim import TrimResult, trim
 from flexflight.server.core import flat
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
+from flexflight.server.ensemble import air as A
 from flexflight.server.sim import Simulation
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds, load_vehicle
 from flexflight.server.vehicle.model import frozen_array
@@ -43,36 +46,42 @@ class Member:
     initial: dict[str, float] = field(default_factory=dict)  # offsets from trim by flat state name, SI
     maneuver: Maneuver | None = None  # None: hold the trim controls
     amplitude: float = 1.0  # the maneuver's offsets times this
-    wind_body_mps: tuple[float, float, float] | None = None  # steady air-mass velocity, body axes
-    seed: int | None = None  # turbulence seed: see `check_turbulence`
+    wind_body_mps: tuple[float, float, float] | None = None  # steady air-mass velocity, body axes (no air field)
+    turbulence: A.TurbulenceSettings | dict | None = None  # model, severity or sigma_mps, scale_m, seed
+    gust: A.GustStart | dict | None = None  # a 1-cos gust entering at gust.start_s
+    wind_ned_mps: tuple[float, float, float] | None = None  # steady wind through the air field, NED
+    seed: int | None = None  # the turbulence's seed (overrides turbulence.seed; needs turbulence)
 
     def __post_init__(self):
+        who = f"member {self.name or '?'}"
         for key in ("stiffness", "damping", "mass", "amplitude"):
             value = getattr(self, key)
             if not (math.isfinite(value) and (value > 0 or key == "amplitude")):
-                raise ValueError(f"member {self.name or '?'}: {key} must be a positive finite number, got {value}")
-
-
-def check_turbulence(members) -> None:
-    """Turbulence hook: a seeded member needs a turbulence generator to fill its `disturbance_table`.
-
-    The kernel already applies any per-member wind and gust-rate time series
-    (sampled at the command rate); what is missing is the seeded generator
-    (server.core.wind, not in this version).  Until then a seed is refused
-    rather than silently ignored.
-    """
-    seeded = [m.name or str(i) for i, m in enumerate(members) if m.seed is not None]
-    if seeded:
-        raise ValueError(f"members {', '.join(seeded[:3])}: turbulence seeds need a turbulence generator, "
-                         "which this version does not have (steady wind_body_mps works)")
+                raise ValueError(f"{who}: {key} must be a positive finite number, got {value}")
+        try:
+            turb = A.turbulence_settings(self.turbulence)
+            if self.seed is not None:
+                if turb is None or turb.model == "off":
+                    raise ValueError("a seed needs turbulence (give turbulence: {model: dryden, ...})")
+                turb = dataclasses.replace(turb, seed=self.seed)
+            object.__setattr__(self, "turbulence", turb if turb is None or turb.model != "off" else None)
+            object.__setattr__(self, "gust", A.gust_start(self.gust))
+            if self.wind_ned_mps is not None:
+                arr = np.asarray(self.wind_ned_mps, dtype=float)
+                if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                    raise ValueError(f"wind_ned_mps must be 3 finite numbers, got {self.wind_ned_mps!r}")
+                object.__setattr__(self, "wind_ned_mps", tuple(float(a) for a in arr))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{who}: {e}") from None
+        if self.wind_body_mps is not None and A.has_air(self):
+            # the air field owns the wind channels: a body-axis table would be overwritten every step
+            raise ValueError(f"{who}: wind_body_mps cannot be combined with turbulence, gust or wind_ned_mps "
+                             "(give the steady wind as wind_ned_mps)")
 
 
 def disturbance_table(member: Member, n_updates: int) -> np.ndarray:
-    """(n_updates, 6) wind_body_mps and gust_rate_radps per update (server.core.inputs order).
-
-    A seeded turbulence model fills this table from its time series; today:
-    the member's steady wind, or still air.
-    """
+    """(n_updates, 6) wind_body_mps and gust_rate_radps per update (server.core.inputs order):
+    the member's steady body wind, or still air (a member with an air field has its own loop)."""
     table = np.zeros((n_updates, I.N_UNACTUATED))
     if member.wind_body_mps is not None:
         table[:, :I.N_WIND] = np.asarray(member.wind_body_mps, dtype=float)
@@ -145,7 +154,8 @@ class Batch:
     limits: np.ndarray  # (M, 3 nc)
     env: np.ndarray  # (M, N_ENV)
     schedules: np.ndarray  # (M, n_updates, nc) commands
-    disturbances: np.ndarray  # (M, n_updates, 6) wind and gust-rate channels
+    disturbances: np.ndarray  # (M, n_updates, 6) wind and gust-rate channels (members without air)
+    air: A.AirPack  # per-member turbulence, gust and NED wind loops
     steps_per_update: int
     dt: float
     n_modes: int
@@ -160,6 +170,7 @@ class Batch:
         sub = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         for key in ("x", "u_applied", "u_command", "flat_params", "limits", "env", "schedules", "disturbances"):
             sub[key] = np.ascontiguousarray(sub[key][index])
+        sub["air"] = self.air.take(index)
         return Batch(**sub)
 
     def field_names(self) -> list[str]:
@@ -170,14 +181,13 @@ class Batch:
 
 def pack(base: Vehicle | Path | str, members, n_steps: int, rate_hz: float, command_rate_hz: float) -> Batch:
     """The batch for `members` (which must share one state and control layout)."""
-    check_turbulence(members)
     if not members:
         raise ValueError("an ensemble needs at least one member")
     spu = int(round(rate_hz / command_rate_hz))
     if spu < 1 or abs(spu * command_rate_hz - rate_hz) > 1e-9 * rate_hz:
         raise ValueError(f"the command rate {command_rate_hz:g} Hz must divide the step rate {rate_hz:g} Hz")
     n_updates = n_steps // spu + 1
-    rows = {k: [] for k in ("x", "u", "p", "lim", "env", "sched", "dist")}
+    rows = {k: [] for k in ("x", "u", "p", "lim", "env", "sched", "dist", "vehicle")}
     layout = None
     for member in members:
         v = member_vehicle(base, member)
@@ -188,6 +198,7 @@ def pack(base: Vehicle | Path | str, members, n_steps: int, rate_hz: float, comm
             raise ValueError(f"member {member.name!r}: {v.n_modes} modes and controls {names} differ from the "
                              f"first member's {layout}; run different layouts as separate ensembles")
         tr = member_trim(v, member)
+        rows["vehicle"].append(v)
         rows["x"].append(initial_state(v, member, tr))
         u = np.array(tr.u0, dtype=float)
         dist = disturbance_table(member, n_updates)
@@ -200,8 +211,9 @@ def pack(base: Vehicle | Path | str, members, n_steps: int, rate_hz: float, comm
         rows["sched"].append(command_table(v, member, tr, n_updates, spu / rate_hz))
     u = np.array(rows["u"])
     nc = len(layout[1])
+    air = A.pack_air(rows["vehicle"], members, rows["x"], rate_hz)
     return Batch(np.array(rows["x"]), u, np.ascontiguousarray(u[:, :nc]), np.array(rows["p"]), np.array(rows["lim"]),
-                 np.array(rows["env"]), np.array(rows["sched"]), np.array(rows["dist"]), spu, 1.0 / rate_hz,
+                 np.array(rows["env"]), np.array(rows["sched"]), np.array(rows["dist"]), air, spu, 1.0 / rate_hz,
                  layout[0], layout[1])
 
 
@@ -212,4 +224,7 @@ def member_simulation(base: Vehicle | Path | str, member: Member, rate_hz: float
     sim.x[:] = initial_state(v, member, sim.trim_result)
     if member.wind_body_mps is not None:
         sim.set_disturbance(wind_body_mps=member.wind_body_mps)
+    field = A.member_field(v, member, sim.x, sim.dt)
+    if field is not None:
+        sim.wind = field  # its gust, if any, enters at A.gust_step(member, rate_hz): see A.start_gust
     return sim

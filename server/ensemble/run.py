@@ -100,6 +100,7 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
     ws = np.zeros((m, flat.workspace_buffer(batch.n_modes, nc).size))
     xdot, out = np.zeros((m, nx)), np.zeros((m, S.N_OUTPUTS))
     status, steps_done = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64)
+    air = batch.air.copy()
     sched_index = np.arange(m, dtype=np.int64)
     window = max(record_every, (window_steps or 10 * record_every * max(1, 1000 // record_every)) // record_every
                  * record_every)
@@ -117,7 +118,7 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
             rows = np.full((m, n_records_in(step, stop, record_every), len(names)), np.nan)
             run_window(x, ua, uc, batch.flat_params, ws, batch.limits, batch.env, batch.schedules,
                        batch.disturbances, sched_index, batch.steps_per_update, record_every, batch.dt, step, stop,
-                       rows, xdot, out, status, steps_done)
+                       rows, xdot, out, status, steps_done, *air.kernel_args())
             rows = rows[:, :, cols]
             stats.add(rows)
             if chunks is not None:
