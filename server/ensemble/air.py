@@ -28,8 +28,10 @@ import numpy as np
 from flexflight.server.core import state as S
 from flexflight.server.core.wind import gust as G
 from flexflight.server.core.wind import loop as L
+from flexflight.server.core.wind import discrete
 from flexflight.server.core.wind.field import GUST_AXES, WindField, check_gust
-from flexflight.server.core.wind.turbulence import TurbulenceSettings
+from flexflight.server.core.wind.prng import rng_state
+from flexflight.server.core.wind.turbulence import Turbulence, TurbulenceSettings
 
 
 @dataclass(frozen=True)
@@ -79,16 +81,39 @@ def has_air(member) -> bool:
     return member.turbulence is not None or member.gust is not None or member.wind_ned_mps is not None
 
 
-def member_field(vehicle, member, x0: np.ndarray, dt: float) -> WindField | None:
-    """The member's air at its initial state x0 (None for still air)."""
+def member_field(vehicle, member, x0: np.ndarray, dt: float, designs: dict | None = None) -> WindField | None:
+    """The member's air at its initial state x0 (None for still air), as the server's ctl/wind sets it up.
+
+    designs: a cache of designed filters shared by members that differ only in
+    the seed (the design is most of the set-up time; see `_seeded`).
+    """
     if not has_air(member):
         return None
     field = _still(vehicle, dt)
     if member.wind_ned_mps is not None:
         field.set_steady(member.wind_ned_mps)
     if member.turbulence is not None:
-        field.set_turbulence(member.turbulence, float(-x0[S.POS_D]), field.mean_airspeed(x0))
+        altitude, airspeed = float(-x0[S.POS_D]), field.mean_airspeed(x0)
+        if designs is None:
+            field.set_turbulence(member.turbulence, altitude, airspeed)
+        else:
+            field.use_turbulence(member.turbulence, _seeded(designs, member.turbulence, altitude, airspeed,
+                                                            vehicle.span_m, dt))
     return field
+
+
+def _seeded(designs: dict, settings: TurbulenceSettings, altitude: float, airspeed: float, span: float,
+            dt: float) -> Turbulence:
+    """Turbulence.build for this seed from a cached design: the same generator start and initial draw."""
+    unseeded = dataclasses.replace(settings, seed=0)
+    key = (unseeded, altitude, airspeed, span, dt)
+    if key not in designs:
+        designs[key] = Turbulence.build(unseeded, altitude, airspeed, span, dt)
+    t = designs[key]
+    rng = rng_state(settings.seed)
+    x = discrete.initial_state(t.disc, rng)
+    return Turbulence(settings, t.intensity, t.airspeed_mps, t.altitude_m, t.span_m, t.dt, t.disc, x, rng,
+                      np.zeros_like(t.scratch), t.disc.C @ x)
 
 
 def start_gust(field: WindField, member, x0: np.ndarray) -> dict:
@@ -165,9 +190,9 @@ def pack_air(vehicles, members, states, rate_hz: float) -> AirPack:
     """The AirPack of members (their vehicles and initial states x0)."""
     dt = 1.0 / rate_hz
     cols: dict[str, list] = {k: [] for k in _PER_MEMBER}
-    station_layout = None
+    station_layout, designs = None, {}
     for v, member, x0 in zip(vehicles, members, states):
-        field = member_field(v, member, x0, dt) or _still(v, dt)
+        field = member_field(v, member, x0, dt, designs) or _still(v, dt)
         if station_layout is None:
             station_layout = (field.st_x.shape, field.st_buf.shape)
         elif (field.st_x.shape, field.st_buf.shape) != station_layout:

@@ -23,8 +23,16 @@
 
 Member keys: name, variant, stiffness, damping, mass, altitude ('5000 m'),
 mach, initial ({STATE: 'VALUE UNIT'} offsets from trim), maneuver (a shipped
-maneuver name or a file), amplitude, seed.  Every problem is one error naming
-the file, the key and its line.
+maneuver name or a file), amplitude, and the air (server.ensemble.air):
+
+    turbulence: {model: dryden, severity: moderate, seed: 3}   # or von_karman; sigma: 1 m/s, scale: 533 m
+    gust: {start: 1 s, gradient: 100 ft, amplitude: design, axis: vertical}   # amplitude: design or '5 m/s'
+    wind_ned: {value: [5, 0, 0], unit: m/s}                    # steady wind, NED
+    seed: 3                                                    # the turbulence's seed (overrides turbulence.seed)
+
+A Monte Carlo over turbulence seeds is a grid over `seed`: [1, 2, 3] or
+{from: 1, count: 32} (integers from..from+count-1).  Every problem is one
+error naming the file, the key and its line.
 """
 
 from __future__ import annotations
@@ -38,6 +46,10 @@ import numpy as np
 
 from flexflight.clients import maneuvers
 from flexflight.server.core import state as S
+from flexflight.server.core.wind import milspec
+from flexflight.server.core.wind.field import GUST_AXES
+from flexflight.server.core.wind.turbulence import TURBULENCE_MODELS, TurbulenceSettings
+from flexflight.server.ensemble.air import GustStart
 from flexflight.server.ensemble.members import Member
 from flexflight.server.ensemble.run import KEEP
 from flexflight.server.vehicle import VEHICLES_DIR
@@ -47,8 +59,9 @@ from flexflight.server.vehicle.strict_yaml import LineDict, LineList, read_yaml
 FORMAT = "flexflight-ensemble/1"
 MANEUVERS_DIR = Path(maneuvers.__file__).resolve().parents[1] / "examples" / "maneuvers"
 MEMBER_KEYS = ("name", "variant", "stiffness", "damping", "mass", "altitude", "mach", "initial", "maneuver",
-               "amplitude", "seed")
+               "amplitude", "seed", "turbulence", "gust", "wind_ned")
 SAMPLED = ("stiffness", "damping", "mass", "mach", "amplitude")
+GRID_KEYS = SAMPLED + ("variant", "altitude", "maneuver", "seed")
 MAX_MEMBERS = 1_000_000
 UNIT_DIMENSION = {"m": "length", "m/s": "speed", "rad": "angle", "rad/s": "angular_rate", "1": "dimensionless",
                   "1/s": "per_time"}
@@ -117,10 +130,13 @@ def _member_fields(sec: Section, study_dir: Path, cache: dict) -> dict:
         elif key == "altitude":
             out["altitude_m"] = sec.quantity(key, "length")
         elif key == "seed":
-            value = sec.raw(key)
-            if isinstance(value, bool) or not isinstance(value, int):
-                sec.fail(key, f"expected an integer, got {value!r}")
-            out[key] = value
+            out[key] = _seed(sec, key)
+        elif key == "turbulence":
+            out[key] = _turbulence(sec.section(key))
+        elif key == "gust":
+            out[key] = _gust(sec.section(key))
+        elif key == "wind_ned":
+            out["wind_ned_mps"] = tuple(sec.quantity(key, "speed", shape=(3,)))
         elif key == "maneuver":
             value = sec.text(key)
             try:
@@ -151,8 +167,46 @@ def _member_fields(sec: Section, study_dir: Path, cache: dict) -> dict:
     return out
 
 
+def _seed(sec: Section, key: str) -> int:
+    value = sec.raw(key)
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**64:
+        sec.fail(key, f"expected an integer in 0..2^64-1, got {value!r}")
+    return value
+
+
+def _turbulence(sec: Section) -> TurbulenceSettings:
+    model = sec.text("model", choices=TURBULENCE_MODELS)
+    settings = TurbulenceSettings(model, sec.text("severity", "moderate", choices=milspec.SEVERITIES),
+                                  sec.quantity("sigma", "speed", default=None, nonneg=True),
+                                  sec.quantity("scale", "length", default=None, positive=True),
+                                  _seed(sec, "seed") if sec.has("seed") else 0)
+    sec.finish()
+    return settings
+
+
+def _gust(sec: Section) -> GustStart:
+    amplitude = sec.raw("amplitude", "design")
+    if amplitude != "design":
+        amplitude = sec.quantity("amplitude", "speed")
+    start = sec.quantity("start", "time", nonneg=True)
+    gradient = sec.quantity("gradient", "length", positive=True)
+    axis = sec.text("axis", "vertical", choices=GUST_AXES)
+    sec.finish()
+    try:
+        return GustStart(start, gradient, amplitude, axis)
+    except ValueError as e:
+        sec.fail("gradient", str(e))
+
+
 def _values(grid: Section, key: str) -> list:
     value = grid.raw(key)
+    if key == "seed" and isinstance(value, dict):  # integers: {from, count}
+        rng = grid.section(key)
+        first, count = _seed(rng, "from"), rng.raw("count")
+        rng.finish()
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            rng.fail("count", f"expected a positive integer, got {count!r}")
+        return list(range(first, first + count))
     if isinstance(value, list):
         if not value:
             grid.fail(key, "empty list")
@@ -213,8 +267,8 @@ def load_study(path: Path | str) -> Study:
     if grid is not None:
         keys = [str(k) for k in grid.data]
         for k in keys:
-            if k not in SAMPLED and k not in ("variant", "altitude", "maneuver"):
-                grid.fail(k, f"cannot vary {k!r} on a grid (can: {', '.join(SAMPLED + ('variant', 'altitude', 'maneuver'))})")
+            if k not in GRID_KEYS:
+                grid.fail(k, f"cannot vary {k!r} on a grid (can: {', '.join(GRID_KEYS)})")
         axes = [_values(grid, k) for k in keys]
         for combo in itertools.product(*axes):
             raw = LineDict(zip(keys, combo))
