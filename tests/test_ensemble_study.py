@@ -48,6 +48,14 @@ def test_example_study_reads_with_its_members():
     (("duration: 2 s", "duration: 2 parsecs"), "duration", 3),
     (("fields: [q_cockpit_radps, alpha_rad]", "fields: [q_cockpit_radps, alpha_rad]\nspeed: 3"), "speed", 6),
     (("stiffness: [0.6, 1.2]", "stiffness: [0.6, -1.2]"), "grid.stiffness", 11),
+    (("maneuver: elevator_doublet}", "maneuver: elevator_doublet, turbulence: {model: dryden, severity: wild}}"),
+     "defaults.turbulence.severity", 7),
+    (("  - {name: base}", "  - {name: base, turbulence: {model: dryden, sigma: 2 m}}"), "members[0].turbulence.sigma",
+     9),
+    (("  - {name: base}", "  - {name: base, gust: {start: 1 s, gradient: 900 ft}}"), "members[0].gust.gradient", 9),
+    (("  - {name: base}", "  - {name: base, seed: 3}"), "members[0]", 9),
+    (("stiffness: [0.6, 1.2]", "seed: {from: 1, count: 0}"), "grid.seed.count", 11),
+    (("stiffness: [0.6, 1.2]", "seed: [2.5]"), "grid.seed", 11),
 ])
 def test_study_errors_name_file_key_and_line(tmp_path, edit, key, line):
     path = tmp_path / "bad.yaml"
@@ -56,6 +64,14 @@ def test_study_errors_name_file_key_and_line(tmp_path, edit, key, line):
         load_study(path)
     message = str(err.value)
     assert message.startswith(f"{path}:{line}: {key}: "), message
+
+
+def test_turbulence_study_is_a_grid_over_seeds_and_variants():
+    study = load_study(EXAMPLE.parent / "turbulence_seeds.yaml")
+    assert len(study.members) == 2 * 16
+    seeds = {(m.variant, m.turbulence.seed) for m in study.members}
+    assert seeds == {(v, k) for v in ("C2", "C3") for k in range(1, 17)}
+    assert {(m.turbulence.model, m.turbulence.severity) for m in study.members} == {("dryden", "moderate")}
 
 
 def test_study_that_is_not_yaml_is_one_clear_error(tmp_path):

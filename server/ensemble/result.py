@@ -50,25 +50,32 @@ class EnsembleResult:
         return [i for i, s in enumerate(self.status) if s != "ok"]
 
     def member_table(self) -> list[dict]:
-        """One row per member: its parameters, status and stop time."""
+        """One row per member: its parameters, status, stop time and each kept field's std over time."""
         rows = []
-        for m, s, t in zip(self.members, self.status, self.stopped_at_s):
+        std = {name: self.stat(name, "std") for name in self.fields}
+        for i, (m, s, t) in enumerate(zip(self.members, self.status, self.stopped_at_s)):
+            turb = m.turbulence
             rows.append({"member": m.name, "variant": m.variant or "", "stiffness": m.stiffness,
                          "damping": m.damping, "mass": m.mass, "altitude_m": m.altitude_m, "mach": m.mach,
                          "maneuver": m.maneuver.name if m.maneuver else "", "amplitude": m.amplitude,
-                         "status": s, "end_s": float(t)})
+                         "turbulence": f"{turb.model} {turb.severity if turb.sigma_mps is None else turb.sigma_mps}"
+                         if turb else "", "seed": turb.seed if turb else "",
+                         "gust": f"{m.gust.gradient_m:g} m at {m.gust.start_s:g} s" if m.gust else "",
+                         "status": s, "end_s": float(t), **{f"{n} std": float(v[i]) for n, v in std.items()}})
         return rows
 
     def summary_table(self, names=None) -> str:
         """Text table: per field, the ensemble's spread of each member's min / max / final."""
         names = names or self.fields
         lines = [f"{'field':28s} {'min over members':>18s} {'max over members':>18s} {'final: mean':>14s} "
-                 f"{'final: std':>12s}"]
+                 f"{'final: std':>12s} {'std in time: mean':>18s}"]
         for name in names:
             lo, hi, fin = self.stat(name, "min"), self.stat(name, "max"), self.stat(name, "final")
             ok = np.isfinite(fin)
+            sd = self.stat(name, "std")[ok]
             lines.append(f"{name:28s} {np.nanmin(lo):18.6g} {np.nanmax(hi):18.6g} "
-                         f"{np.mean(fin[ok]) if ok.any() else np.nan:14.6g} {np.std(fin[ok]) if ok.any() else np.nan:12.6g}")
+                         f"{np.mean(fin[ok]) if ok.any() else np.nan:14.6g} {np.std(fin[ok]) if ok.any() else np.nan:12.6g}"
+                         f" {np.mean(sd) if ok.any() else np.nan:18.6g}")
         n_bad = len(self.diverged)
         lines.append(f"{len(self.members)} members, {n_bad} stopped early"
                      + (": " + ", ".join(f"{self.members[i].name or i} ({self.status[i]} at "
