@@ -3,13 +3,16 @@
 A second implementation of the core's equations (server.core.eom, rk4,
 envelope) written so that LLVM vectorizes across members: state and
 parameters are laid out [quantity, lane], and each stage is a loop over the
-lanes with scalar code for one member inside.  The transcendentals (atan2,
-asin, sin/cos, pow, exp of the atmosphere and thrust lapse, and the envelope
-check) sit in their own lane loops, which stay scalar: PyPI's llvmlite has
-no SVML, so there is no vector libm to call.
+lanes with scalar code for one member inside.  PyPI's llvmlite has no SVML
+(no vector libm), so the transcendentals (atan2, asin, sin/cos, pow, exp of
+the atmosphere and thrust lapse) are evaluated with libm once per step and
+carried through the other RK4 stages by identities and short series
+(server.ensemble.lanes_air); the envelope check compares against the tangent
+and sine of its bounds instead of taking atan2 and asin.
 
 Same arithmetic in the same order as the core except the generalized-force
-dot products (the core lets the compiler reassociate them): trajectories
+dot products (the core lets the compiler reassociate them) and those series
+(accurate to an ulp or two, not bit-equal to libm): trajectories
 agree with the core's to round-off, not bit for bit -- see
 tests/test_ensemble_lanes.py for the measured difference.  It doubles as an
 independent implementation the core is checked against.  The exact kernel
@@ -20,74 +23,27 @@ from __future__ import annotations
 
 import math
 
-from numba.core.compiler import CompilerBase, DefaultPassBuilder
-from numba.core.compiler_machinery import FunctionPass, register_pass
-from numba.core.untyped_passes import TranslateByteCode
-
 from flexflight.server.core import params as P
 from flexflight.server.core import state as S
-from flexflight.server.core.atmosphere import atmosphere, RHO0
-from flexflight.server.core.jit import _jit
+from flexflight.server.ensemble.lanejit import fast
+from flexflight.server.ensemble.lanes_air import air_data
 
 LANES = 32  # measured per CPU second on the B-1: 8 lanes 1.47 M, 16 1.60 M, 32 1.74 M, 64 1.70 M
 
 
-@register_pass(mutates_CFG=False, analysis_only=True)
-class _NoAlias(FunctionPass):
-    """Mark every array argument noalias: the lane kernels never pass one array twice, and
-    without it LLVM guards each lane loop with runtime overlap checks or gives up vectorizing."""
-
-    _name = "flexflight_noalias"
-
-    def __init__(self):
-        FunctionPass.__init__(self)
-
-    def run_pass(self, state):
-        state.flags.noalias = True
-        return False
-
-
-class _NoAliasCompiler(CompilerBase):
-    def define_pipelines(self):
-        pm = DefaultPassBuilder.define_nopython_pipeline(self.state)
-        pm.add_pass_after(_NoAlias, TranslateByteCode)
-        pm.finalize()
-        return [pm]
-
-
-# Lane loops run to a lane count read from an array shape: a constant count gets the loops fully
-# unrolled into scalar code that the SLP vectorizer then leaves alone.
-fast = _jit(nogil=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
-
-
 @fast
-def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
-    """xd[:, l] = f(x[:, l], u[:, l]) for every lane; t, z, q: scratch [k, LANES]."""
+def derivatives(x, u, nc, sc, J, Ji, om, ze, imm, co, fad, fbd, xd, t, z, q, b):
+    """xd[:, l] = f(x[:, l], u[:, l]) for every lane; t, z, q: scratch [k, LANES]; b: the step's base
+    values (server.ensemble.lanes_air.base, at the step's start state); imm: 1 / generalized masses."""
     n_modes = om.shape[0]
     nl = x.shape[1]
     n_rows = P.N_RIGID_ROWS + n_modes
     n_surf = nc - 1
     n_static = P.COL_SURFACE0 + n_surf + n_modes
     wi = nc  # wind_body_mps.u, then v, w, then gust p, q, r
-    for l in range(nl):  # scalar: libm calls
-        ua = x[S.VEL_U, l] - u[wi, l]
-        va = x[S.VEL_V, l] - u[wi + 1, l]
-        wa = x[S.VEL_W, l] - u[wi + 2, l]
-        _, _, rho, _ = atmosphere(-x[S.POS_D, l])
-        airspeed = math.sqrt(ua * ua + va * va + wa * wa)
-        t[0, l] = airspeed
-        t[1, l] = math.atan2(wa, ua)
-        t[2, l] = math.asin(va / airspeed) if airspeed > 0.0 else 0.0
-        t[3, l] = 0.5 * rho * airspeed * airspeed
-        t[4, l] = math.sin(x[S.PHI, l])
-        t[5, l] = math.cos(x[S.PHI, l])
-        t[6, l] = math.sin(x[S.THETA, l])
-        t[7, l] = math.cos(x[S.THETA, l])
-        t[8, l] = math.sin(x[S.PSI, l])
-        t[9, l] = math.cos(x[S.PSI, l])
-        t[10, l] = u[nc - 1, l] * sc[P.S_MAX_THRUST, l] * (rho / RHO0) ** sc[P.S_THRUST_DENSITY_EXP, l]
+    air_data(x, u, nc, sc, b, t)  # t[0..10]: air data, attitude trigonometry, thrust
     for l in range(nl):
-        inv_v = 1.0 / t[0, l]
+        inv_v = t[11, l]
         z[P.COL_CONST, l] = 1.0
         z[P.COL_ALPHA, l] = t[1, l]
         z[P.COL_BETA, l] = t[2, l]
@@ -96,7 +52,6 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         z[n_static + P.RCOL_P, l] = (x[S.P_RATE, l] - u[wi + 3, l]) * inv_v
         z[n_static + P.RCOL_Q, l] = (x[S.Q_RATE, l] - u[wi + 4, l]) * inv_v
         z[n_static + P.RCOL_R, l] = (x[S.R_RATE, l] - u[wi + 5, l]) * inv_v
-        t[11, l] = inv_v
     for k in range(n_surf):
         for l in range(nl):
             z[P.COL_SURFACE0 + k, l] = u[k, l]
@@ -116,8 +71,10 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
             q[0, r, l] = qs * q[0, r, l]
             q[1, r, l] = qs * t[11, l] * fad[r, l]
             q[2, r, l] = qs * t[11, l] * fbd[r, l]
+    # Divisions by one quantity are multiplications by its reciprocal here (a packed division costs
+    # 8 multiplications' throughput): an ulp from the core's quotients, within the agreement stated.
     for l in range(nl):  # Table 1, the alpha_dot/beta_dot solve, Eq. (40), Eq. (29), navigation
-        mass, g = sc[P.S_MASS, l], sc[P.S_GRAVITY, l]
+        inv_mass, g = 1.0 / sc[P.S_MASS, l], sc[P.S_GRAVITY, l]
         thrust = t[10, l]
         tx = thrust * sc[P.S_THRUST_AXIS, l]
         ty = thrust * sc[P.S_THRUST_AXIS + 1, l]
@@ -130,18 +87,21 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         fx = q[0, P.ROW_X, l] + tx
         fy = q[0, P.ROW_Y, l] + ty
         fz = q[0, P.ROW_Z, l] + tz
-        du0 = fx / mass + rr * vv - qr * ww - g * sth
-        dv0 = fy / mass + pr * ww - rr * uu + g * sphi * cth
-        dw0 = fz / mass + qr * uu - pr * vv + g * cphi * cth
+        du0 = fx * inv_mass + rr * vv - qr * ww - g * sth
+        dv0 = fy * inv_mass + pr * ww - rr * uu + g * sphi * cth
+        dw0 = fz * inv_mass + qr * uu - pr * vv + g * cphi * cth
         v_uw2 = ua * ua + wa * wa
         v2 = v_uw2 + va * va
         v_uw = math.sqrt(v_uw2)
-        ka_u, ka_w = -wa / v_uw2, ua / v_uw2
-        kb_u = -va * ua / (v2 * v_uw)
-        kb_v = v_uw / v2
-        kb_w = -va * wa / (v2 * v_uw)
-        ax, ay, az = q[1, P.ROW_X, l] / mass, q[1, P.ROW_Y, l] / mass, q[1, P.ROW_Z, l] / mass
-        bx, by, bz = q[2, P.ROW_X, l] / mass, q[2, P.ROW_Y, l] / mass, q[2, P.ROW_Z, l] / mass
+        inv_uw2 = 1.0 / v_uw2
+        inv_v2 = 1.0 / v2
+        inv_b = inv_v2 / v_uw
+        ka_u, ka_w = -wa * inv_uw2, ua * inv_uw2
+        kb_u = -va * ua * inv_b
+        kb_v = v_uw * inv_v2
+        kb_w = -va * wa * inv_b
+        ax, ay, az = q[1, P.ROW_X, l] * inv_mass, q[1, P.ROW_Y, l] * inv_mass, q[1, P.ROW_Z, l] * inv_mass
+        bx, by, bz = q[2, P.ROW_X, l] * inv_mass, q[2, P.ROW_Y, l] * inv_mass, q[2, P.ROW_Z, l] * inv_mass
         m11 = 1.0 - (ka_u * ax + ka_w * az)
         m12 = -(ka_u * bx + ka_w * bz)
         m21 = -(kb_u * ax + kb_v * ay + kb_w * az)
@@ -149,8 +109,9 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         r1 = ka_u * du0 + ka_w * dw0
         r2 = kb_u * du0 + kb_v * dv0 + kb_w * dw0
         det = m11 * m22 - m12 * m21
-        alpha_dot = (r1 * m22 - m12 * r2) / det
-        beta_dot = (m11 * r2 - m21 * r1) / det
+        inv_det = 1.0 / det
+        alpha_dot = (r1 * m22 - m12 * r2) * inv_det
+        beta_dot = (m11 * r2 - m21 * r1) * inv_det
         t[12, l] = alpha_dot
         t[13, l] = beta_dot
         xd[S.VEL_U, l] = du0 + ax * alpha_dot + bx * beta_dot
@@ -168,10 +129,10 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
         xd[S.P_RATE, l] = Ji[0, 0, l] * mx + Ji[0, 1, l] * my + Ji[0, 2, l] * mz
         xd[S.Q_RATE, l] = Ji[1, 0, l] * mx + Ji[1, 1, l] * my + Ji[1, 2, l] * mz
         xd[S.R_RATE, l] = Ji[2, 0, l] * mx + Ji[2, 1, l] * my + Ji[2, 2, l] * mz
-        tth = sth / cth
-        xd[S.PHI, l] = pr + (qr * sphi + rr * cphi) * tth
+        inv_cth = 1.0 / cth
+        xd[S.PHI, l] = pr + (qr * sphi + rr * cphi) * (sth * inv_cth)
         xd[S.THETA, l] = qr * cphi - rr * sphi
-        xd[S.PSI, l] = (qr * sphi + rr * cphi) / cth
+        xd[S.PSI, l] = (qr * sphi + rr * cphi) * inv_cth
         xd[S.POS_N, l] = (cth * cpsi * uu + (sphi * sth * cpsi - cphi * spsi) * vv
                           + (cphi * sth * cpsi + sphi * spsi) * ww)
         xd[S.POS_E, l] = (cth * spsi * uu + (sphi * sth * spsi + cphi * cpsi) * vv
@@ -184,4 +145,4 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, xd, t, z, q):
             eta_dot = x[S.ETA0 + n_modes + i, l]
             o = om[i, l]
             xd[S.ETA0 + i, l] = eta_dot
-            xd[S.ETA0 + n_modes + i, l] = qe / mm[i, l] - 2.0 * ze[i, l] * o * eta_dot - o * o * x[S.ETA0 + i, l]
+            xd[S.ETA0 + n_modes + i, l] = qe * imm[i, l] - 2.0 * ze[i, l] * o * eta_dot - o * o * x[S.ETA0 + i, l]

@@ -20,47 +20,82 @@ from flexflight.server.core.flat import HEADER, field_sizes
 from flexflight.server.core.jit import _jit
 from flexflight.server.core.wind.loop import update_wind
 from flexflight.server.ensemble.kernel import _record, field_active, start_gust
-from flexflight.server.ensemble.lanes import LANES, derivatives, fast
+from flexflight.server.ensemble.lanejit import fast
+from flexflight.server.ensemble.lanes import LANES, derivatives
+from flexflight.server.ensemble.lanes_air import N_BASE, base
 from flexflight.server.ensemble.members import Batch
 
 
 @fast
-def violations(x, env, code):
-    """code[l] = the core's envelope.violation for lane l (0 when fine)."""
+def violations(x, env, et, code, t):
+    """code[l] = the core's envelope.violation for lane l (0 when fine), branch-free over the lanes.
+
+    et[:, l]: tan of the alpha bounds, sin of the beta bounds, 1 when all four lie inside (-pi/2, pi/2).
+    atan2 and asin are monotonic, so for u > 0 comparing w with u tan(alpha) and v with V sin(beta) is
+    the core's test without a libm call; other lanes take the core's path (`_violation`).  The codes
+    are assigned in reverse order of the core's checks, so the first violated one wins as there.
+    t[15..17, l]: scratch (non-finite marker, largest body rate, largest |eta|).
+    """
     n, nl = x.shape[0], x.shape[1]
     n_modes = (n - S.N_RIGID) // 2
     for l in range(nl):
-        c = 0
-        for i in range(n):
-            if not np.isfinite(x[i, l]):
-                c = E.NON_FINITE
-                break
-        if c == 0:
-            u, v, w = x[S.VEL_U, l], x[S.VEL_V, l], x[S.VEL_W, l]
-            airspeed = math.sqrt(u * u + v * v + w * w)
-            altitude = -x[S.POS_D, l]
-            if airspeed < env[E.ENV_AIRSPEED_MIN, l] or airspeed > env[E.ENV_AIRSPEED_MAX, l]:
-                c = E.AIRSPEED
-            elif altitude < env[E.ENV_ALTITUDE_MIN, l] or altitude > env[E.ENV_ALTITUDE_MAX, l]:
-                c = E.ALTITUDE
-            else:
-                alpha = math.atan2(w, u)
-                beta = math.asin(v / airspeed)
-                if alpha < env[E.ENV_ALPHA_MIN, l] or alpha > env[E.ENV_ALPHA_MAX, l]:
-                    c = E.ALPHA
-                elif beta < env[E.ENV_BETA_MIN, l] or beta > env[E.ENV_BETA_MAX, l]:
-                    c = E.BETA
-                else:
-                    for i in range(S.P_RATE, S.R_RATE + 1):
-                        if abs(x[i, l]) > env[E.ENV_BODY_RATE_MAX, l]:
-                            c = E.BODY_RATE
-                            break
-                    if c == 0:
-                        for i in range(n_modes):
-                            if abs(x[S.ETA0 + i, l]) > env[E.ENV_ETA_ABS_MAX, l]:
-                                c = E.ETA
-                                break
-        code[l] = c
+        t[15, l] = 0.0
+        t[16, l] = 0.0
+        t[17, l] = 0.0
+    for i in range(n):
+        for l in range(nl):
+            t[15, l] += x[i, l] * 0.0  # NaN unless every state is finite
+    for i in range(S.P_RATE, S.R_RATE + 1):
+        for l in range(nl):
+            t[16, l] = max(t[16, l], abs(x[i, l]))
+    for i in range(n_modes):
+        for l in range(nl):
+            t[17, l] = max(t[17, l], abs(x[S.ETA0 + i, l]))
+    for l in range(nl):
+        u, v, w = x[S.VEL_U, l], x[S.VEL_V, l], x[S.VEL_W, l]
+        airspeed = math.sqrt(u * u + v * v + w * w)
+        altitude = -x[S.POS_D, l]
+        c = E.ETA if t[17, l] > env[E.ENV_ETA_ABS_MAX, l] else E.OK
+        c = E.BODY_RATE if t[16, l] > env[E.ENV_BODY_RATE_MAX, l] else c
+        c = E.BETA if (v < airspeed * et[2, l]) | (v > airspeed * et[3, l]) else c
+        c = E.ALPHA if (w < u * et[0, l]) | (w > u * et[1, l]) else c
+        c = E.ALTITUDE if (altitude < env[E.ENV_ALTITUDE_MIN, l]) | (altitude > env[E.ENV_ALTITUDE_MAX, l]) else c
+        c = E.AIRSPEED if (airspeed < env[E.ENV_AIRSPEED_MIN, l]) | (airspeed > env[E.ENV_AIRSPEED_MAX, l]) else c
+        c = E.NON_FINITE if t[15, l] != 0.0 else c
+        fast_ok = (u > 0.0) & (et[4, l] != 0.0)
+        code[l] = c if fast_ok | (c == E.NON_FINITE) | (c == E.AIRSPEED) | (c == E.ALTITUDE) else -1
+    for l in range(nl):  # rare: the core's own sequence
+        if code[l] < 0:
+            code[l] = _violation(x, env, l)
+
+
+@fast
+def _violation(x, env, l):
+    """server.core.envelope.violation for lane l."""
+    n = x.shape[0]
+    for i in range(n):
+        if not np.isfinite(x[i, l]):
+            return E.NON_FINITE
+    u, v, w = x[S.VEL_U, l], x[S.VEL_V, l], x[S.VEL_W, l]
+    airspeed = math.sqrt(u * u + v * v + w * w)
+    altitude = -x[S.POS_D, l]
+    if airspeed < env[E.ENV_AIRSPEED_MIN, l] or airspeed > env[E.ENV_AIRSPEED_MAX, l]:
+        return E.AIRSPEED
+    if altitude < env[E.ENV_ALTITUDE_MIN, l] or altitude > env[E.ENV_ALTITUDE_MAX, l]:
+        return E.ALTITUDE
+    alpha = math.atan2(w, u)
+    if alpha < env[E.ENV_ALPHA_MIN, l] or alpha > env[E.ENV_ALPHA_MAX, l]:
+        return E.ALPHA
+    beta = math.asin(v / airspeed)
+    if beta < env[E.ENV_BETA_MIN, l] or beta > env[E.ENV_BETA_MAX, l]:
+        return E.BETA
+    for i in range(S.P_RATE, S.R_RATE + 1):
+        if abs(x[i, l]) > env[E.ENV_BODY_RATE_MAX, l]:
+            return E.BODY_RATE
+    for i in range((n - S.N_RIGID) // 2):
+        if abs(x[S.ETA0 + i, l]) > env[E.ENV_ETA_ABS_MAX, l]:
+            return E.ETA
+    return E.OK
 
 
 @fast
@@ -102,7 +137,7 @@ def air_calm(ua, nc, wf, windy):
 def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
                  co, fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
                  urow, xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr,
-                 ty, sizes, st_x, st_shares, st_buf, st_w, windy, fw):
+                 ty, sizes, st_x, st_shares, st_buf, st_w, windy, fw, et, bs):
     nx, nc, nu, nl = x.shape[0], uc.shape[0], ua.shape[0], x.shape[1]
     n_updates = sched.shape[0]
     half, sixth = 0.5 * dt, dt / 6.0
@@ -129,23 +164,24 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
         for i in range(nx):
             for l in range(nl):
                 xp[i, l] = x[i, l]
-        derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q)
+        base(x, ua, nc, sc, bs)
+        derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q, bs)
         for i in range(nx):
             for l in range(nl):
                 xt[i, l] = x[i, l] + half * k1[i, l]
-        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k2, t, z, q)
+        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k2, t, z, q, bs)
         for i in range(nx):
             for l in range(nl):
                 xt[i, l] = x[i, l] + half * k2[i, l]
-        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k3, t, z, q)
+        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k3, t, z, q, bs)
         for i in range(nx):
             for l in range(nl):
                 xt[i, l] = x[i, l] + dt * k3[i, l]
-        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k4, t, z, q)
+        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k4, t, z, q, bs)
         for i in range(nx):
             for l in range(nl):
                 x[i, l] += sixth * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
-        violations(x, env, code)
+        violations(x, env, et, code, t)
         if any_air:
             air_calm(ua, nc, wf, windy)
         for l in range(nl):
@@ -176,14 +212,14 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
 def run_blocks(x, ua, uc, lim, env, cmd_table, wind_table, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm, co,
                fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow, urow,
                xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr, ty,
-               sizes, st_x, st_shares, st_buf, st_w, windy, fw):
+               sizes, st_x, st_shares, st_buf, st_w, windy, fw, et, bs):
     for b in numba.prange(x.shape[0]):
         block_window(x[b], ua[b], uc[b], lim[b], env[b], cmd_table[b], wind_table[b], spu, record_every, dt, step0, step1,
                      sc[b], J[b], Ji[b], om[b], ze[b], mm[b], co[b], fad[b], fbd[b], k1[b], k2[b], k3[b], k4[b],
                      xt[b], xp[b], t[b], z[b], q[b], code[b], status[b], done[b], rec[b], flat_params[b], ws[b],
                      xrow[b], urow[b], xdot[b], y[b], rec_row[b], air_on[b], wf[b], gust_wf[b], gust_step[b], tx[b],
                      tm[b], sd[b], tsc[b], sp[b], od[b], oc[b], op[b], rng[b], tscr[b], ty[b], sizes[b], st_x[b],
-                     st_shares[b], st_buf[b], st_w[b], windy[b], fw[b])
+                     st_shares[b], st_buf[b], st_w[b], windy[b], fw[b], et[b], bs[b])
 
 
 def to_lanes(a: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -194,6 +230,18 @@ def to_lanes(a: np.ndarray, n_blocks: int) -> np.ndarray:
         a = np.concatenate([a, np.repeat(a[m - (m % LANES or LANES): m - (m % LANES or LANES) + 1], pad, axis=0)])
     a = a.reshape((n_blocks, LANES) + a.shape[1:])
     return np.ascontiguousarray(np.moveaxis(a, 1, -1))
+
+
+def envelope_trig(env: np.ndarray) -> np.ndarray:
+    """(M, 5): tan alpha_min, tan alpha_max, sin beta_min, sin beta_max, 1 where all four bounds lie
+    inside (-pi/2, pi/2) (else 0: violations takes atan2 and asin)."""
+    bounds = env[:, [E.ENV_ALPHA_MIN, E.ENV_ALPHA_MAX, E.ENV_BETA_MIN, E.ENV_BETA_MAX]]
+    inside = np.all(np.abs(bounds) < 0.5 * np.pi, axis=1)
+    out = np.zeros((env.shape[0], 5))
+    out[:, :2] = np.tan(bounds[:, :2])
+    out[:, 2:4] = np.sin(bounds[:, 2:4])
+    out[:, 4] = inside
+    return out
 
 
 def to_blocks(a: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -247,9 +295,10 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
     sched, dist = L(batch.schedules), L(batch.disturbances)
     params = [L(p) for p in unpack_params(batch)]
     sc, J, Ji, om, ze, mm, co, fad, fbd, _ = params
+    mm = 1.0 / mm  # the lane derivatives multiply by the inverse generalized masses
     rows_q, n_terms = co.shape[1], co.shape[2]
     scratch = [np.zeros((nb, nx, LANES)) for _ in range(6)]
-    t, z, q = np.zeros((nb, 16, LANES)), np.zeros((nb, n_terms, LANES)), np.zeros((nb, 3, rows_q, LANES))
+    t, z, q = np.zeros((nb, 18, LANES)), np.zeros((nb, n_terms, LANES)), np.zeros((nb, 3, rows_q, LANES))
     code, status, done = (np.zeros((nb, LANES), dtype=np.int64) for _ in range(3))
     padded = np.concatenate([batch.flat_params, np.repeat(batch.flat_params[:1], nb * LANES - m, axis=0)])
     fp = np.ascontiguousarray(padded.reshape(nb, LANES, -1))
@@ -258,6 +307,7 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
     y, rec_row = np.zeros((nb, S.N_OUTPUTS)), np.zeros((nb, nf))
     air = [to_blocks(a, nb) for a in batch.air.kernel_args()]
     windy, fw = np.zeros((nb, LANES), dtype=np.int64), np.zeros((nb, E_WORK_ROWS, 1))
+    et, bs = L(envelope_trig(batch.env)), np.zeros((nb, N_BASE, LANES))
     window = max(record_every, (window_steps or 10_000) // record_every * record_every)
     first = np.zeros((m, nf))
     ws_m = np.zeros((m, ws.shape[1]))
@@ -276,7 +326,7 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
             rec = np.full((nb, n_rec, nf, LANES), np.nan)
             run_blocks(x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
                        sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
-                       urow, xdot, y, rec_row, *air, windy, fw)
+                       urow, xdot, y, rec_row, *air, windy, fw, et, bs)
             rows = from_lanes(rec, m)[:, :, cols]
             stats.add(rows)
             if chunks is not None:
