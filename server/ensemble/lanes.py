@@ -60,10 +60,15 @@ def derivatives(x, u, nc, sc, J, Ji, om, ze, imm, co, fad, fbd, xd, t, z, q, b):
             z[P.COL_SURFACE0 + n_surf + j, l] = x[S.ETA0 + j, l]
             z[n_static + P.RCOL_ETA_DOT0 + j, l] = x[S.ETA0 + n_modes + j, l] * t[11, l]
     n_terms = co.shape[1]
-    for r in range(n_rows):  # Q = qbar S (F . z), summed in term order
+    n4 = n_terms // 4 * 4
+    for r in range(n_rows):  # Q = qbar S (F . z), four terms per pass: a quarter of the loads and stores of q
         for l in range(nl):
             q[0, r, l] = 0.0
-        for j in range(n_terms):
+        for j in range(0, n4, 4):
+            for l in range(nl):
+                q[0, r, l] += ((co[r, j, l] * z[j, l] + co[r, j + 1, l] * z[j + 1, l])
+                               + (co[r, j + 2, l] * z[j + 2, l] + co[r, j + 3, l] * z[j + 3, l]))
+        for j in range(n4, n_terms):
             for l in range(nl):
                 q[0, r, l] += co[r, j, l] * z[j, l]
         for l in range(nl):

@@ -5,8 +5,8 @@ a lane loop is a scalar call (34 per vehicle-step, ~270 ns: half the step).
 Within one step the quantities they act on barely move (the Euler angles
 by p dt < 1e-2 rad, alpha and beta by less, the altitude by centimetres), so:
 
-* `base` evaluates them with libm once per step, at the step's start state
-  (the first RK4 stage's), exactly as the core does;
+* `base` evaluates them with libm, as the core does, at the start state of
+  every REBASE-th step (server.ensemble.lanes_run);
 * `air_data` gives every stage's values from the base by exact identities
   and short series in the increment, which LLVM vectorizes:
 
@@ -19,8 +19,8 @@ by p dt < 1e-2 rad, alpha and beta by less, the altitude by centimetres), so:
 
   with Taylor series truncated where the next term is below 1e-22 of the
   value for the increments allowed (|d|, |t|, |asin argument| <= 1e-2,
-  |dz| <= 2 m).  In the first stage every increment is exactly 0 and the
-  values are the base's, bit for bit.
+  |dh| <= 2 m).  Each value is formed from the base directly (nothing
+  accumulates from step to step): an ulp or two from libm's.
 * A lane outside those bounds (a layer boundary crossed, a non-finite
   state, zero airspeed) is recomputed with libm like the core (`_exact`).
 """

@@ -26,6 +26,12 @@ from flexflight.server.ensemble.lanes_air import N_BASE, base
 from flexflight.server.ensemble.members import Batch
 
 
+# Steps between libm evaluations of the lane kernel's base values (server.ensemble.lanes_air): the
+# series carry them further with no loss of accuracy while the increments stay within their bounds
+# (a lane outside them takes libm for that stage), and the base costs as much as a derivative evaluation.
+REBASE = 8
+
+
 @fast
 def violations(x, env, et, code, t):
     """code[l] = the core's envelope.violation for lane l (0 when fine), branch-free over the lanes.
@@ -164,7 +170,8 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
         for i in range(nx):
             for l in range(nl):
                 xp[i, l] = x[i, l]
-        base(x, ua, nc, sc, bs)
+        if step % REBASE == 0 or step == step0:
+            base(x, ua, nc, sc, bs)
         derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q, bs)
         for i in range(nx):
             for l in range(nl):
