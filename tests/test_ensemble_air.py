@@ -13,11 +13,10 @@ from flexflight.clients import maneuvers
 from flexflight.server.analysis.gust_linear import gust_linear_model, longitudinal_response, vertical_response
 from flexflight.server.core.wind import spectra
 from flexflight.server.ensemble import Member
-from flexflight.server.ensemble import air as A
 from flexflight.server.ensemble.members import member_simulation, pack
 from flexflight.server.ensemble.run import run_batch
 from flexflight.server.vehicle import DEFAULT_VEHICLE_PATH, VEHICLES_DIR, load_vehicle
-from test_ensemble_batch import DOUBLET
+from test_ensemble_batch import DOUBLET, reference
 
 RATE = 1000.0
 PULL = maneuvers.parse({"segments": [{"type": "step", "channel": "elevator", "amplitude": "-12 deg",
@@ -41,23 +40,6 @@ MEMBERS = [
 ]
 
 
-def reference(base, member, batch, index, n_steps, every):
-    sim = member_simulation(base, member, RATE)
-    x0, gust_at = sim.x.copy(), A.gust_step(member, RATE)
-    rows = [np.concatenate([sim.x, sim.u_applied, sim.outputs()])]
-    spu = batch.steps_per_update
-    for step in range(n_steps):
-        if step == gust_at:
-            A.start_gust(sim.wind, member, x0)
-        if step % spu == 0:
-            sim.u_command[:] = batch.schedules[index, step // spu]
-        if sim.step(1) == 0:
-            break
-        if (step + 1) % every == 0:
-            rows.append(np.concatenate([sim.x, sim.u_applied, sim.outputs()]))
-    return np.array(rows), sim
-
-
 @pytest.fixture(scope="module")
 def both():
     n_steps, every = 2500, 7
@@ -69,7 +51,7 @@ def both():
 def test_each_member_is_bit_identical_to_its_single_vehicle_run_in_its_air(both):
     batch, exact, _, n_steps, every = both
     for i, member in enumerate(MEMBERS):
-        ref, sim = reference(DEFAULT_VEHICLE_PATH, member, batch, i, n_steps, every)
+        ref, sim = reference(member, batch, i, n_steps, every)
         good = ~np.isnan(exact.records[i, :, 0])
         assert good.sum() == len(ref), member.name
         np.testing.assert_array_equal(exact.records[i, good], ref, err_msg=member.name)
@@ -101,7 +83,7 @@ def test_gust_stations_are_flown_by_the_exact_kernel_and_refused_by_the_vectoriz
     assert batch.air.has_stations
     raw = run_batch(batch, n_steps, every)
     for i, member in enumerate(members):
-        ref, _ = reference(base, member, batch, i, n_steps, every)
+        ref, _ = reference(member, batch, i, n_steps, every, base)
         np.testing.assert_array_equal(raw.records[i], ref, err_msg=member.name)
     with pytest.raises(ValueError, match="stations"):
         run_batch(batch, n_steps, every, exact=False)

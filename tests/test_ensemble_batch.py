@@ -14,6 +14,7 @@ import scipy.signal
 from flexflight.clients import maneuvers
 from flexflight.server.analysis.linear import linearize
 from flexflight.server.ensemble import Member, ensemble
+from flexflight.server.ensemble import air as A
 from flexflight.server.ensemble.members import member_simulation, member_vehicle, pack
 from flexflight.server.ensemble.run import STATS, run_batch
 from flexflight.server.ensemble.study import MANEUVERS_DIR
@@ -24,12 +25,17 @@ DOUBLET = maneuvers.load(MANEUVERS_DIR / "elevator_doublet.yaml")
 M3211 = maneuvers.load(MANEUVERS_DIR / "elevator_3211.yaml")
 
 
-def reference(member: Member, batch, index: int, n_steps: int, record_every: int) -> tuple[np.ndarray, object]:
-    """The member flown alone: Simulation.step with the command table applied at each update."""
-    sim = member_simulation(DEFAULT_VEHICLE_PATH, member, RATE)
+def reference(member: Member, batch, index: int, n_steps: int, record_every: int,
+              base=DEFAULT_VEHICLE_PATH) -> tuple[np.ndarray, object]:
+    """The member flown alone: Simulation.step with the command table applied at each update (and
+    its gust entered at its start step, set up at the initial state: server.ensemble.air)."""
+    sim = member_simulation(base, member, RATE)
+    x0, gust_at = sim.x.copy(), A.gust_step(member, RATE)
     rows = [np.concatenate([sim.x, sim.u_applied, sim.outputs()])]
     spu = batch.steps_per_update
     for step in range(n_steps):
+        if step == gust_at:
+            A.start_gust(sim.wind, member, x0)
         if step % spu == 0:
             sim.u_command[:] = batch.schedules[index, step // spu]
         if sim.step(1) == 0:

@@ -140,6 +140,14 @@ def air_calm(ua, nc, wf, windy):
 
 
 @fast
+def stage_state(xt, x, h, k):
+    """xt = x + h k: the state of an RK4 stage (rk4.rk4_step)."""
+    for i in range(x.shape[0]):
+        for l in range(x.shape[1]):
+            xt[i, l] = x[i, l] + h * k[i, l]
+
+
+@fast
 def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
                  co, fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
                  urow, xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr,
@@ -173,17 +181,11 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
         if step % REBASE == 0 or step == step0:
             base(x, ua, nc, sc, bs)
         derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q, bs)
-        for i in range(nx):
-            for l in range(nl):
-                xt[i, l] = x[i, l] + half * k1[i, l]
+        stage_state(xt, x, half, k1)
         derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k2, t, z, q, bs)
-        for i in range(nx):
-            for l in range(nl):
-                xt[i, l] = x[i, l] + half * k2[i, l]
+        stage_state(xt, x, half, k2)
         derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k3, t, z, q, bs)
-        for i in range(nx):
-            for l in range(nl):
-                xt[i, l] = x[i, l] + dt * k3[i, l]
+        stage_state(xt, x, dt, k3)
         derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k4, t, z, q, bs)
         for i in range(nx):
             for l in range(nl):
@@ -285,16 +287,12 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
                     window_steps: int | None = None, threads: int | None = None, progress=None):
     """`run.run_batch` through the vectorized kernel (same inputs, same BatchResult)."""
     from flexflight.server.core import flat
-    from flexflight.server.ensemble.kernel import record_initial
-    from flexflight.server.ensemble.run import KEEP, BatchResult, _field_index, _Stats
+    from flexflight.server.ensemble.run import BatchResult, drive, kept_columns
 
-    if keep not in KEEP:
-        raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
+    names, cols = kept_columns(batch, keep, fields)
     if batch.air.any and batch.air.has_stations:
         raise ValueError("the vectorized kernel has no gust-penetration stations: run this vehicle's air with "
                          "the exact kernel")
-    names = batch.field_names()
-    cols = np.arange(len(names)) if fields is None else np.array([_field_index(names, f) for f in fields])
     m, nx, nc, nu, nf = batch.size, batch.x.shape[1], batch.u_command.shape[1], batch.u_applied.shape[1], len(names)
     nb = -(-m // LANES)
     L = lambda a: to_lanes(np.asarray(a, dtype=float), nb)  # noqa: E731
@@ -316,34 +314,14 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
     windy, fw = np.zeros((nb, LANES), dtype=np.int64), np.zeros((nb, E_WORK_ROWS, 1))
     et, bs = L(envelope_trig(batch.env)), np.zeros((nb, N_BASE, LANES))
     window = max(record_every, (window_steps or 10_000) // record_every * record_every)
-    first = np.zeros((m, nf))
-    ws_m = np.zeros((m, ws.shape[1]))
-    record_initial(batch.x.copy(), batch.u_applied.copy(), batch.flat_params, ws_m, np.zeros((m, nx)),
-                   np.zeros((m, S.N_OUTPUTS)), first)
-    stats = _Stats(m, len(cols))
-    stats.add(first[:, None, cols])
-    chunks = [first[:, None, cols]] if keep == "all" else None
-    old = numba.get_num_threads()
-    numba.set_num_threads(min(threads or old, numba.config.NUMBA_NUM_THREADS))
-    try:
-        step = 0
-        while step < n_steps:
-            stop = min(step + window, n_steps)
-            n_rec = stop // record_every - step // record_every
-            rec = np.full((nb, n_rec, nf, LANES), np.nan)
-            run_blocks(x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
-                       sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
-                       urow, xdot, y, rec_row, *air, windy, fw, et, bs)
-            rows = from_lanes(rec, m)[:, :, cols]
-            stats.add(rows)
-            if chunks is not None:
-                chunks.append(rows)
-            step = stop
-            if progress is not None:
-                progress(step, n_steps)
-    finally:
-        numba.set_num_threads(old)
-    t_rec = np.arange(n_steps // record_every + 1) * record_every * batch.dt
-    records = np.concatenate(chunks, axis=1) if chunks is not None else None
-    return BatchResult([names[i] for i in cols], t_rec, records, stats.result(), from_lanes(status, m),
+
+    def advance(step, stop):
+        rec = np.full((nb, stop // record_every - step // record_every, nf, LANES), np.nan)
+        run_blocks(x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
+                   sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
+                   urow, xdot, y, rec_row, *air, windy, fw, et, bs)
+        return from_lanes(rec, m)
+
+    t_rec, records, stats = drive(batch, n_steps, record_every, keep, cols, window, threads, progress, advance)
+    return BatchResult([names[i] for i in cols], t_rec, records, stats, from_lanes(status, m),
                        from_lanes(done, m) if n_steps else np.zeros(m, dtype=np.int64))

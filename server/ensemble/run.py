@@ -88,13 +88,9 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
         from flexflight.server.ensemble.lanes_run import run_batch_lanes
 
         return run_batch_lanes(batch, n_steps, record_every, keep, fields, window_steps, threads, progress)
-    if keep not in KEEP:
-        raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
     if record_every < 1 or n_steps < 0:
         raise ValueError("record_every must be >= 1 and n_steps >= 0")
-    names = batch.field_names()
-    cols = np.arange(len(names)) if fields is None else np.array([_field_index(names, f) for f in fields])
-    kept = [names[i] for i in cols]
+    names, cols = kept_columns(batch, keep, fields)
     m, nx, nc = batch.size, batch.x.shape[1], batch.u_command.shape[1]
     x, ua, uc = batch.x.copy(), batch.u_applied.copy(), batch.u_command.copy()
     ws = np.zeros((m, flat.workspace_buffer(batch.n_modes, nc).size))
@@ -104,9 +100,39 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
     sched_index = np.arange(m, dtype=np.int64)
     window = max(record_every, (window_steps or 10 * record_every * max(1, 1000 // record_every)) // record_every
                  * record_every)
-    first = np.zeros((m, len(names)))
-    record_initial(x, ua, batch.flat_params, ws, xdot, out, first)
-    stats = _Stats(m, len(kept))
+
+    def advance(step, stop):
+        rows = np.full((m, n_records_in(step, stop, record_every), len(names)), np.nan)
+        run_window(x, ua, uc, batch.flat_params, ws, batch.limits, batch.env, batch.schedules, batch.disturbances,
+                   sched_index, batch.steps_per_update, record_every, batch.dt, step, stop, rows, xdot, out, status,
+                   steps_done, *air.kernel_args())
+        return rows
+
+    t, records, stats = drive(batch, n_steps, record_every, keep, cols, window, threads, progress, advance)
+    if n_steps == 0:
+        steps_done[:] = 0
+    return BatchResult([names[i] for i in cols], t, records, stats, status, steps_done)
+
+
+def kept_columns(batch: Batch, keep: str, fields) -> tuple[list[str], np.ndarray]:
+    """Every field name of the batch's records and the indices of those kept."""
+    if keep not in KEEP:
+        raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
+    names = batch.field_names()
+    return names, (np.arange(len(names)) if fields is None else np.array([_field_index(names, f) for f in fields]))
+
+
+def drive(batch: Batch, n_steps: int, record_every: int, keep: str, cols: np.ndarray, window: int, threads,
+          progress, advance) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Both kernels' outer loop: the record at t = 0, then windows of `advance(step, stop)` (which runs the
+    kernel and returns that window's records, members x records x every field) reduced to the kept
+    columns and the running statistics.  Returns (record times, records or None, statistics)."""
+    m, nx = batch.size, batch.x.shape[1]
+    first = np.zeros((m, len(batch.field_names())))
+    ws = np.zeros((m, flat.workspace_buffer(batch.n_modes, batch.u_command.shape[1]).size))
+    record_initial(batch.x.copy(), batch.u_applied.copy(), batch.flat_params, ws, np.zeros((m, nx)),
+                   np.zeros((m, S.N_OUTPUTS)), first)
+    stats = _Stats(m, len(cols))
     stats.add(first[:, None, cols])
     chunks = [first[:, None, cols]] if keep == "all" else None
     old_threads = numba.get_num_threads()
@@ -115,11 +141,7 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
         step = 0
         while step < n_steps:
             stop = min(step + window, n_steps)
-            rows = np.full((m, n_records_in(step, stop, record_every), len(names)), np.nan)
-            run_window(x, ua, uc, batch.flat_params, ws, batch.limits, batch.env, batch.schedules,
-                       batch.disturbances, sched_index, batch.steps_per_update, record_every, batch.dt, step, stop,
-                       rows, xdot, out, status, steps_done, *air.kernel_args())
-            rows = rows[:, :, cols]
+            rows = advance(step, stop)[:, :, cols]
             stats.add(rows)
             if chunks is not None:
                 chunks.append(rows)
@@ -129,10 +151,7 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
     finally:
         numba.set_num_threads(old_threads)
     t = np.arange(n_steps // record_every + 1) * record_every * batch.dt
-    records = np.concatenate(chunks, axis=1) if chunks is not None else None
-    if n_steps == 0:
-        steps_done[:] = 0
-    return BatchResult(kept, t, records, stats.result(), status, steps_done)
+    return t, (np.concatenate(chunks, axis=1) if chunks is not None else None), stats.result()
 
 
 def _field_index(names: list[str], name: str) -> int:

@@ -42,6 +42,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-q", "--quiet", action="store_true")
 
 
+def _save(fig, path: Path, files: list[Path]) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    files.append(path)
+
+
 def _plots(s, out: Path, doublet) -> list[Path]:
     import matplotlib
 
@@ -72,9 +80,7 @@ def _plots(s, out: Path, doublet) -> list[Path]:
     ax.legend(fontsize=8)
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axz, label="stiffness k")
     fig.tight_layout()
-    files.append(out / "root_locus.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    _save(fig, out / "root_locus.png", files)
 
     omega = np.logspace(-2, 2, 500)
     g = bode_family(s, omega)
@@ -89,9 +95,7 @@ def _plots(s, out: Path, doublet) -> list[Path]:
     for a in (am, ap):
         a.grid(alpha=0.3, which="both")
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=[am, ap], label="stiffness k")
-    files.append(out / "bode.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    _save(fig, out / "bode.png", files)
 
     if doublet is not None:
         fig, ax = plt.subplots(figsize=(9, 4.5))
@@ -104,9 +108,7 @@ def _plots(s, out: Path, doublet) -> list[Path]:
         ax.grid(alpha=0.3)
         fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="stiffness k")
         fig.tight_layout()
-        files.append(out / "doublet.png")
-        fig.savefig(files[-1], dpi=110)
-        plt.close(fig)
+        _save(fig, out / "doublet.png", files)
     return files
 
 
