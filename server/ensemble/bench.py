@@ -67,16 +67,19 @@ FUNCTIONS = ("derivatives", "static_rate_forces", "rk4_step", "steps_checked", "
 def kernel_code() -> dict:
     """Per compiled function of both batch kernels: libm calls and packed vs scalar double arithmetic.
 
-    Compiles fresh, uncached copies of the two prange kernels (numba cannot
+    Compiles fresh, uncached copies of the exact prange kernel and the lane kernel's block loop (numba cannot
     show cached machine code; ~20 s each).  libm calls go through a register
     (movabs $sym, reg; call *reg), counted per call.
     """
-    from flexflight.server.ensemble.lanes_run import run_blocks
+    from flexflight.server.ensemble.lanejit import _NoAliasCompiler
+    from flexflight.server.ensemble.lanes_run import block_window
 
     out = {}
-    for label, dispatcher in (("exact", run_window), ("vectorized", run_blocks)):
+    for label, dispatcher, options in (("exact", run_window, {"parallel": True}),
+                                       ("vectorized", block_window,
+                                        {"error_model": "numpy", "pipeline_class": _NoAliasCompiler})):
         sig = dispatcher.signatures[0]
-        fresh = numba.njit(parallel=True, nogil=True)(dispatcher.py_func)
+        fresh = numba.njit(nogil=True, **options)(dispatcher.py_func)
         fresh.compile(sig)
         out[label] = _code_counts(fresh.inspect_asm(sig))
     return out

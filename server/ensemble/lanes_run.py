@@ -1,6 +1,6 @@
 """Stepping, envelope check and packing for the vectorized kernel (server.ensemble.lanes).
 
-Members are grouped in blocks of LANES; a block is one prange task.  Arrays
+Members are grouped in blocks of LANES; a block is one task of a thread pool.  Arrays
 are [block, quantity, lane].  The last block is padded with copies of its
 first member, whose results are dropped.
 """
@@ -8,6 +8,7 @@ first member, whose results are dropped.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -17,7 +18,6 @@ from flexflight.server.core import params as P
 from flexflight.server.core import state as S
 from flexflight.server.core.eom import N_WORK_ROWS as E_WORK_ROWS
 from flexflight.server.core.flat import HEADER, field_sizes
-from flexflight.server.core.jit import _jit
 from flexflight.server.core.wind.loop import update_wind
 from flexflight.server.ensemble.kernel import _record, field_active, start_gust
 from flexflight.server.ensemble.lanejit import fast
@@ -149,7 +149,7 @@ def stage_state(xt, x, h, k):
 
 @fast
 def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
-                 co, fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
+                 co, fad, fbd, kk, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
                  urow, xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr,
                  ty, sizes, st_x, st_shares, st_buf, st_w, windy, fw, et, bs):
     nx, nc, nu, nl = x.shape[0], uc.shape[0], ua.shape[0], x.shape[1]
@@ -180,16 +180,15 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
                 xp[i, l] = x[i, l]
         if step % REBASE == 0 or step == step0:
             base(x, ua, nc, sc, bs)
-        derivatives(x, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k1, t, z, q, bs)
-        stage_state(xt, x, half, k1)
-        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k2, t, z, q, bs)
-        stage_state(xt, x, half, k2)
-        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k3, t, z, q, bs)
-        stage_state(xt, x, dt, k3)
-        derivatives(xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, k4, t, z, q, bs)
+        # RK4 (rk4.rk4_step): one call site for the four stages keeps the compiled code a quarter the size
+        for stage in range(4):
+            derivatives(x if stage == 0 else xt, ua, nc, sc, J, Ji, om, ze, mm, co, fad, fbd, kk[stage], t, z, q,
+                        bs)
+            if stage < 3:
+                stage_state(xt, x, half if stage < 2 else dt, kk[stage])
         for i in range(nx):
             for l in range(nl):
-                x[i, l] += sixth * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
+                x[i, l] += sixth * (kk[0, i, l] + 2.0 * kk[1, i, l] + 2.0 * kk[2, i, l] + kk[3, i, l])
         violations(x, env, et, code, t)
         if any_air:
             air_calm(ua, nc, wf, windy)
@@ -217,18 +216,23 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
             done[l] = step1
 
 
-@_jit(parallel=True, nogil=True)
-def run_blocks(x, ua, uc, lim, env, cmd_table, wind_table, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm, co,
-               fad, fbd, k1, k2, k3, k4, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow, urow,
-               xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr, ty,
-               sizes, st_x, st_shares, st_buf, st_w, windy, fw, et, bs):
-    for b in numba.prange(x.shape[0]):
-        block_window(x[b], ua[b], uc[b], lim[b], env[b], cmd_table[b], wind_table[b], spu, record_every, dt, step0, step1,
-                     sc[b], J[b], Ji[b], om[b], ze[b], mm[b], co[b], fad[b], fbd[b], k1[b], k2[b], k3[b], k4[b],
-                     xt[b], xp[b], t[b], z[b], q[b], code[b], status[b], done[b], rec[b], flat_params[b], ws[b],
-                     xrow[b], urow[b], xdot[b], y[b], rec_row[b], air_on[b], wf[b], gust_wf[b], gust_step[b], tx[b],
-                     tm[b], sd[b], tsc[b], sp[b], od[b], oc[b], op[b], rng[b], tscr[b], ty[b], sizes[b], st_x[b],
-                     st_shares[b], st_buf[b], st_w[b], windy[b], fw[b], et[b], bs[b])
+def run_blocks(pool, *args) -> None:
+    """block_window for every block: args as block_window's, with a leading block axis on every array.
+
+    Blocks go to a pool of Python threads (block_window releases the GIL) rather than a numba prange:
+    the same parallelism, without the parallel wrapper that made LLVM optimize the whole kernel a second
+    time (20 s of compilation).  pool None: every block in this thread.
+    """
+    nb = args[0].shape[0]
+
+    def one(b):
+        block_window(*[a[b] if isinstance(a, np.ndarray) else a for a in args])
+
+    if pool is None:
+        for b in range(nb):
+            one(b)
+    else:
+        list(pool.map(one, range(nb)))
 
 
 def to_lanes(a: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -302,7 +306,7 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
     sc, J, Ji, om, ze, mm, co, fad, fbd, _ = params
     mm = 1.0 / mm  # the lane derivatives multiply by the inverse generalized masses
     rows_q, n_terms = co.shape[1], co.shape[2]
-    scratch = [np.zeros((nb, nx, LANES)) for _ in range(6)]
+    scratch = [np.zeros((nb, 4, nx, LANES)), np.zeros((nb, nx, LANES)), np.zeros((nb, nx, LANES))]  # k, xt, xp
     t, z, q = np.zeros((nb, 18, LANES)), np.zeros((nb, n_terms, LANES)), np.zeros((nb, 3, rows_q, LANES))
     code, status, done = (np.zeros((nb, LANES), dtype=np.int64) for _ in range(3))
     padded = np.concatenate([batch.flat_params, np.repeat(batch.flat_params[:1], nb * LANES - m, axis=0)])
@@ -317,11 +321,17 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
 
     def advance(step, stop):
         rec = np.full((nb, stop // record_every - step // record_every, nf, LANES), np.nan)
-        run_blocks(x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
+        run_blocks(pool, x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
                    sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
                    urow, xdot, y, rec_row, *air, windy, fw, et, bs)
         return from_lanes(rec, m)
 
-    t_rec, records, stats = drive(batch, n_steps, record_every, keep, cols, window, threads, progress, advance)
+    n_threads = min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS, nb)
+    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+    try:
+        t_rec, records, stats = drive(batch, n_steps, record_every, keep, cols, window, threads, progress, advance)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     return BatchResult([names[i] for i in cols], t_rec, records, stats, from_lanes(status, m),
                        from_lanes(done, m) if n_steps else np.zeros(m, dtype=np.int64))
