@@ -59,9 +59,8 @@ LIBM = ("sin", "cos", "sincos", "tan", "atan", "atan2", "asin", "acos", "pow", "
 _ARITH = r"\bv(?:add|mul|sub|div|fmadd\w*|fnmadd\w*|fmsub\w*|fnmsub\w*)"
 
 
-FUNCTIONS = ("derivatives", "static_rate_forces", "rk4_step", "steps_checked", "violation", "violations", "air_data", "base",
-             "air_update",
-             "block_window", "outputs", "_record")
+FUNCTIONS = ("derivatives", "static_rate_forces", "rk4_step", "steps_checked", "violation", "violations",
+             "air_data", "base", "_exact", "_violation", "air_update", "block_window", "outputs", "_record")
 
 
 def kernel_code() -> dict:
