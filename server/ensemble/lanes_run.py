@@ -151,7 +151,7 @@ def stage_state(xt, x, h, k):
 def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0, step1, sc, J, Ji, om, ze, mm,
                  co, fad, fbd, kk, xt, xp, t, z, q, code, status, done, rec, flat_params, ws, xrow,
                  urow, xdot, y, rec_row, air_on, wf, gust_wf, gust_step, tx, tm, sd, tsc, sp, od, oc, op, rng, tscr,
-                 ty, sizes, st_x, st_shares, st_buf, st_w, windy, fw, et, bs):
+                 ty, sizes, st_x, st_shares, st_buf, st_w, windy, fw, et, bs, rec_cols):
     nx, nc, nu, nl = x.shape[0], uc.shape[0], ua.shape[0], x.shape[1]
     n_updates = sched.shape[0]
     half, sixth = 0.5 * dt, dt / 6.0
@@ -209,8 +209,8 @@ def block_window(x, ua, uc, lim, env, sched, dist, spu, record_every, dt, step0,
                 for c in range(nu):
                     urow[c] = ua[c, l]
                 _record(xrow, urow, flat_params[l], ws, xdot, y, rec_row, nx, nu)
-                for f in range(rec_row.shape[0]):
-                    rec[r, f, l] = rec_row[f]
+                for f in range(rec_cols.shape[0]):  # only the kept fields
+                    rec[r, f, l] = rec_row[rec_cols[f]]
     for l in range(nl):
         if status[l] == 0:
             done[l] = step1
@@ -317,13 +317,14 @@ def run_batch_lanes(batch: Batch, n_steps: int, record_every: int, keep: str = "
     air = [to_blocks(a, nb) for a in batch.air.kernel_args()]
     windy, fw = np.zeros((nb, LANES), dtype=np.int64), np.zeros((nb, E_WORK_ROWS, 1))
     et, bs = L(envelope_trig(batch.env)), np.zeros((nb, N_BASE, LANES))
+    rec_cols = np.ascontiguousarray(np.tile(np.asarray(cols, dtype=np.int64), (nb, 1)))
     window = max(record_every, (window_steps or 10_000) // record_every * record_every)
 
     def advance(step, stop):
-        rec = np.full((nb, stop // record_every - step // record_every, nf, LANES), np.nan)
+        rec = np.full((nb, stop // record_every - step // record_every, len(cols), LANES), np.nan)
         run_blocks(pool, x, ua, uc, lim, env, sched, dist, batch.steps_per_update, record_every, batch.dt, step, stop,
                    sc, J, Ji, om, ze, mm, co, fad, fbd, *scratch, t, z, q, code, status, done, rec, fp, ws, xrow,
-                   urow, xdot, y, rec_row, *air, windy, fw, et, bs)
+                   urow, xdot, y, rec_row, *air, windy, fw, et, bs, rec_cols)
         return from_lanes(rec, m)
 
     n_threads = min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS, nb)

@@ -106,7 +106,7 @@ def run_batch(batch: Batch, n_steps: int, record_every: int, keep: str = "all", 
         run_window(x, ua, uc, batch.flat_params, ws, batch.limits, batch.env, batch.schedules, batch.disturbances,
                    sched_index, batch.steps_per_update, record_every, batch.dt, step, stop, rows, xdot, out, status,
                    steps_done, *air.kernel_args())
-        return rows
+        return rows[:, :, cols]
 
     t, records, stats = drive(batch, n_steps, record_every, keep, cols, window, threads, progress, advance)
     if n_steps == 0:
@@ -125,8 +125,8 @@ def kept_columns(batch: Batch, keep: str, fields) -> tuple[list[str], np.ndarray
 def drive(batch: Batch, n_steps: int, record_every: int, keep: str, cols: np.ndarray, window: int, threads,
           progress, advance) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Both kernels' outer loop: the record at t = 0, then windows of `advance(step, stop)` (which runs the
-    kernel and returns that window's records, members x records x every field) reduced to the kept
-    columns and the running statistics.  Returns (record times, records or None, statistics)."""
+    kernel and returns that window's records of the kept columns, members x records x fields) into the
+    running statistics.  Returns (record times, records or None, statistics)."""
     m, nx = batch.size, batch.x.shape[1]
     first = np.zeros((m, len(batch.field_names())))
     ws = np.zeros((m, flat.workspace_buffer(batch.n_modes, batch.u_command.shape[1]).size))
@@ -141,7 +141,7 @@ def drive(batch: Batch, n_steps: int, record_every: int, keep: str, cols: np.nda
         step = 0
         while step < n_steps:
             stop = min(step + window, n_steps)
-            rows = advance(step, stop)[:, :, cols]
+            rows = advance(step, stop)
             stats.add(rows)
             if chunks is not None:
                 chunks.append(rows)
