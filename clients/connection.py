@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from flexflight.server import protocol as P
-from flexflight.server.cliopts import quantity
+from flexflight.server.cliopts import add_quantity, quantity
 
 
 def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,13 +27,20 @@ def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
                        help="wait this long for the server (default 5 s)")
 
 
+def add_lease_argument(group, default_ms: float, effect: str) -> None:
+    """--lease: the zenoh lease this client announces (args.lease_ms); effect says what it bounds."""
+    add_quantity(group, "--lease", "time", "s", dest="lease_ms", store_unit="ms", aliases={"--lease-ms": "ms"},
+                 default=default_ms, help=f"zenoh lease this client announces: {effect} (default {default_ms:g} ms; "
+                                          "zenoh's own is 10 s; a --zenoh-config lease wins)")
+
+
 def client_from_args(args: argparse.Namespace, wait: bool = True):
     """A connected Client; raises clients.client.ServerNotFound with a clear message."""
     from flexflight.clients.client import Client
 
     client = Client(
         connect=args.connect, prefix=args.prefix, name=args.name, zenoh_config=args.zenoh_config, timeout_s=args.timeout,
-        lease_ms=getattr(args, "lease_ms", None),  # the pilot's: how soon a hung station is noticed
+        lease_ms=getattr(args, "lease_ms", None),  # --lease where the command has it
     )
     if wait:
         try:

@@ -28,8 +28,18 @@ import threading
 import time
 
 from flexflight.server import protocol as P
+from flexflight.server.cliopts import add_quantity
 
 ROUTER_MODE = "router"
+
+# The router's lease: each session connected to it gives up on it this long after the last byte (a cut
+# link, a hung router) and re-connects, instead of keeping zenoh's 10 s session alive on TCP
+# retransmissions that back off to ~1 s apart and so resume late once the link is back.
+ROUTER_LEASE_MS = 1000
+# Keep-alives per lease.  zenoh closing a session whose link died (the cut pilot's) first flushes what it
+# had queued for it, waiting up to one keep-alive interval: with zenoh's 4 per 10 s lease the cut pilot's
+# token went 2.5 s after its lease; 10 per 1 s lease bounds that at 0.1 s.
+ROUTER_KEEP_ALIVE = 10
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,21 +54,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="refuse to start unless --zenoh-config enables user/password authentication and access control "
         "with default deny (`flexflight gen-secure-config --router ENDPOINT` writes one)",
     )
+    add_quantity(parser, "--lease", "time", "s", dest="lease_ms", store_unit="ms", default=float(ROUTER_LEASE_MS),
+                 help="zenoh lease the router announces: a session whose link to it is cut drops it and "
+                      "re-connects after at most this long (default 1 s; zenoh's own is 10 s; a --zenoh-config "
+                      "lease wins)")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds (default: run until stopped)")
 
 
-def router_config(listen=None, connect=None, config_file=None):
-    """zenoh's router mode with our defaults (loopback listen, no multicast)."""
-    from flexflight.server.zenoh_config import build_config
+def router_config(listen=None, connect=None, config_file=None, lease_ms: float | None = ROUTER_LEASE_MS):
+    """zenoh's router mode with our defaults (loopback listen, no multicast, the lease and threads above).
 
-    config = build_config(
+    lease_ms: a --zenoh-config file's lease wins; None keeps zenoh's.
+    """
+    from flexflight.server import zenoh_config as Z
+
+    config = Z.build_config(
         mode=ROUTER_MODE, listen=listen, connect=connect, config_file=config_file, default_listen=[P.DEFAULT_ENDPOINT]
     )
     mode = json.loads(config.get_json("mode"))
     if mode != ROUTER_MODE:
-        from flexflight.server.zenoh_config import ZenohConfigError
-
-        raise ZenohConfigError(f"{config_file} sets mode {mode!r}; a router needs mode \"router\" (or no mode)")
+        raise Z.ZenohConfigError(f"{config_file} sets mode {mode!r}; a router needs mode \"router\" (or no mode)")
+    Z.fast_reconnect(config)  # to other routers (--connect)
+    Z.spare_threads(Z.ROUTER_RUNTIME_THREADS)
+    Z.set_lease(config, None if lease_ms is None else round(lease_ms), ROUTER_KEEP_ALIVE)
     return config
 
 
@@ -71,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     from flexflight.server.zenoh_config import ZenohConfigError
 
     try:
-        config = router_config(args.listen, args.connect, args.zenoh_config)
+        config = router_config(args.listen, args.connect, args.zenoh_config, args.lease_ms)
     except ZenohConfigError as e:
         print(f"flexflight router: {e}", file=sys.stderr)
         return 2

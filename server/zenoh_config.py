@@ -10,6 +10,7 @@ given explicitly on the command line override the file's endpoints.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Sequence
 
@@ -86,12 +87,27 @@ SERVER_LIMITS = {
 
 
 # Re-connecting to a router that went away (restarted, link cut): zenoh's default waits 1 s, then
-# doubles up to 4 s, so a router back after 2 s was found up to 3 s late; a try every 0.1-0.5 s costs
-# one failed connect() per try while it is away and finds it within 0.5 s.
-RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
+# doubles up to 4 s, so a router back after 2 s was found up to 3 s late; a try every 0.1-0.25 s costs
+# one failed connect() per try while it is away and finds it within 0.25 s.
+RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 250, "period_increase_factor": 2}
 
 
-def _fast_reconnect(config: zenoh.Config) -> None:
+# zenoh's worker threads (its ZENOH_RUNTIME variable, read when its first session opens; a value the
+# user set wins).  zenoh sets SO_LINGER 10 s on its TCP sockets (eclipse-zenoh/zenoh#2350), so closing
+# the link to a peer that was cut off blocks the zenoh thread doing it in close() until TCP's next
+# retransmission after the link is back (~1 s after a 2 s cut; 10 s if never).  By default zenoh has 2
+# receive threads and 1 for opening and accepting links: with three clients cut at once every one of
+# the router's was blocked, and re-connections waited ~1.1 s after the link was back.  Spare threads
+# (idle, they cost nothing) keep it answering: the router's allow 7 links cut at once, a session's 3.
+RUNTIME_THREADS = "(rx: (worker_threads: 4), net: (worker_threads: 2))"
+ROUTER_RUNTIME_THREADS = "(rx: (worker_threads: 8), net: (worker_threads: 4))"
+
+
+def spare_threads(spec: str = RUNTIME_THREADS) -> None:
+    os.environ.setdefault("ZENOH_RUNTIME", spec)
+
+
+def fast_reconnect(config: zenoh.Config) -> None:
     if json.loads(config.get_json("connect/retry")) is None:
         _insert(config, "connect/retry", RECONNECT_RETRY)
 
@@ -101,7 +117,8 @@ def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     config = build_config(
         mode="peer", listen=listen, connect=connect, config_file=config_file, default_listen=[DEFAULT_ENDPOINT]
     )
-    _fast_reconnect(config)
+    fast_reconnect(config)
+    spare_threads()
     if config_file is None:
         _insert(config, "transport/link/tx/queue/size/interactive_high", STATE_TX_QUEUE_BATCHES)
     for key, (zenoh_default, ours) in SERVER_LIMITS.items():
@@ -111,6 +128,22 @@ def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
 
 
 ZENOH_DEFAULT_LEASE_MS = 10_000
+MIN_LEASE_MS = 100
+
+
+def set_lease(config: zenoh.Config, lease_ms: int | None, keep_alive: int = 4) -> None:
+    """Announce lease_ms (the peer drops this session that long after it last heard from it), unless
+    a --zenoh-config file already set a lease; keep_alive messages go that many times per lease.
+
+    Our own keep-alive interval (lease / keep_alive) is also how long zenoh, closing a session whose
+    link died, waits to flush what was queued for it before it drops the session and its tokens.
+    """
+    if lease_ms is None or json.loads(config.get_json("transport/link/tx/lease")) != ZENOH_DEFAULT_LEASE_MS:
+        return
+    if lease_ms < MIN_LEASE_MS:
+        raise ZenohConfigError(f"lease {lease_ms} ms is too short (at least {MIN_LEASE_MS} ms)")
+    _insert(config, "transport/link/tx/lease", int(lease_ms))
+    _insert(config, "transport/link/tx/keep_alive", int(keep_alive))
 
 
 def client_config(connect=None, config_file=None, listen=None, lease_ms: int | None = None) -> zenoh.Config:
@@ -123,12 +156,9 @@ def client_config(connect=None, config_file=None, listen=None, lease_ms: int | N
     config = build_config(
         mode="client", listen=listen, connect=connect, config_file=config_file, default_connect=[DEFAULT_ENDPOINT]
     )
-    _fast_reconnect(config)
-    if lease_ms is not None and json.loads(config.get_json("transport/link/tx/lease")) == ZENOH_DEFAULT_LEASE_MS:
-        if lease_ms < 100:
-            raise ZenohConfigError(f"lease {lease_ms} ms is too short (at least 100 ms)")
-        _insert(config, "transport/link/tx/lease", int(lease_ms))
-        _insert(config, "transport/link/tx/keep_alive", 4)
+    fast_reconnect(config)
+    spare_threads()
+    set_lease(config, lease_ms)
     return config
 
 

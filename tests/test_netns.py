@@ -6,16 +6,11 @@
 
 Faults: the cli link down for 2 s (`ip link set ... down` at both ends), the
 router SIGKILLed and restarted.  What must hold: the server falls back to
-trim within the pilot's lease; states reach the cli namespace again within a
-second of the link coming back (or of the restarted router being ready); the
-recorder counts each outage as a seq gap and its file verifies.  With
---secure across the router the ACL still holds from the other host.
-
-Through a router, zenoh itself notices a cut pilot link late: the router
-closes the pilot's session lease + ~2.5 s after the cut while it is writing
-the state stream to it (a token-only session: within the lease), so the
-server runs with --cmd-timeout equal to the lease, its own bound; the
-lease-driven figure is measured too.  Figures are printed (docs/reliability.md
+trim when the pilot's lease runs out (its token withdrawn by the router);
+states reach the cli namespace again within a second of the link coming back
+(or of the restarted router being ready); the recorder counts each outage as
+a seq gap and its files verify.  With --secure across the router the ACL
+still holds from the other host.  Figures are printed (docs/reliability.md
 has them); delay and loss (tc netem) are skipped where the kernel has no netem.
 
 Skipped, with the reason, where network namespaces are not permitted (not
@@ -35,8 +30,8 @@ from pathlib import Path
 
 import pytest
 
+from flexflight.server.router_cmd import ROUTER_KEEP_ALIVE, ROUTER_LEASE_MS
 from tests import netns
-from tests.conftest import REPO
 
 reason = netns.available()
 pytestmark = [
@@ -50,10 +45,14 @@ LEASE_S = 1.0  # the pilot's --lease-ms
 OUTAGE_S = 2.0
 PY = [sys.executable, "-m"]
 CLI = PY + ["flexflight.server.cli"]
-# States back within a second of the link is the aim; TCP's retransmission backoff (RTO 0.2 s doubling:
-# after a 2 s cut the next retransmission is ~1 s after the link returns) sometimes misses it by ~0.15 s
-# (docs/reliability.md, measured figures): the bound allows that, and a miss beyond it fails.
-RESUME_BOUND_S = 1.3
+# States back within a second of the link (the aim, asserted as it is).  Each side gives up on the cut
+# session within its lease (the router's and the clients' 1 s, shorter than the cut) and the clients
+# re-connect every <= 0.25 s, so they are back ~0.15-0.3 s after the link; the rest is load margin.
+RESUME_BOUND_S = 1.0
+# The server falls back when the router withdraws the cut pilot's token: the pilot's lease after its
+# last command (50 Hz), plus the router's flush of what it had queued for the pilot (at most one of its
+# keep-alive intervals), plus scheduling slack on a loaded 2-core machine.
+FALLBACK_BOUND_S = LEASE_S + ROUTER_LEASE_MS / ROUTER_KEEP_ALIVE / 1e3 + 0.2
 
 
 def read_probe(path: Path, events: bool = False) -> list[dict]:
@@ -105,8 +104,8 @@ class Run:
         self.start_router()
         srv_args = ["--connect", self.lab.router_endpoint("srv")]  # over the file's: the server's view of the router
         srv_args += ["--secure", *self.config("server")] if self.secure else ["--listen", "tcp/127.0.0.1:7447"]
-        # --cmd-timeout = the lease: through a router zenoh itself notices a cut pilot link late (see below).
-        self.start("server", "srv", CLI + ["serve", *self.keys, *srv_args, "--cmd-timeout", f"{LEASE_S:g}"])
+        # No --cmd-timeout: the fallback comes from the pilot's token, withdrawn by the router.
+        self.start("server", "srv", CLI + ["serve", *self.keys, *srv_args])
         cli_ep = ["--connect", self.lab.router_endpoint("cli")]
         if not self.secure:  # the direct probe needs the server's own listener
             self.start("direct", "srv", PY + ["tests.state_probe", "--connect", "tcp/127.0.0.1:7447", *self.keys,
@@ -122,6 +121,9 @@ class Run:
                    self.logs.values())
         wait_until(lambda: "recording " in self.logs["record"].read_text(), 60, "recorder subscribed", self.logs.values())
         time.sleep(0.5)
+
+    def wait_for(self, predicate, timeout_s: float, what: str) -> None:
+        wait_until(predicate, timeout_s, what, self.logs.values())
 
     def states(self, probe: str, events: bool = False) -> list[dict]:
         path = self.root / f"{probe}.jsonl"
@@ -175,46 +177,45 @@ def test_link_down_lease_fallback_resume_and_router_restart(lab, tmp_path):
         figures[f"latency_{where}_ms_p90"] = ms[int(0.9 * len(ms))]
 
     # ---- fault 1: the client host's link down for 2 s
-    time.sleep(1.0)
+    time.sleep(0.5)
     t_down = time.time()
     lab.link_down("cli")
     time.sleep(OUTAGE_S)
     t_up = time.time()
     lab.link_up("cli")
-    time.sleep(3.0)
+    # Polled, not slept: bounded waits for the first state on the client host and the pilot flying again.
+    run.wait_for(lambda: first_after(run.states("routed"), t_up) and first_after(
+        run.states("direct"), t_up, lambda s: s["status"] == "running"), 10, "states and the pilot back")
+    time.sleep(0.3)  # some states past the gap, so lost_between sees both its ends
     direct, routed = run.states("direct"), run.states("routed")
     fallback = first_after(direct, t_down, lambda s: s["status"] == "fallback")
     assert fallback is not None, "the server never fell back to trim while the pilot's link was down"
     figures["fallback_delay_s"] = fallback["w"] - t_down
-    resumed = first_after(routed, t_up)
-    assert resumed is not None, "no state reached the client host after the link came back"
-    figures["resume_s"] = resumed["w"] - t_up
+    figures["resume_s"] = first_after(routed, t_up)["w"] - t_up
     figures["lost_link"] = lost_between(routed, t_down, t_up)
-    flying = first_after(direct, t_up, lambda s: s["status"] == "running")
-    figures["pilot_back_s"] = (flying["w"] - t_up) if flying else None
+    figures["pilot_back_s"] = first_after(direct, t_up, lambda s: s["status"] == "running")["w"] - t_up
     gone = first_after(run.states("direct", events=True), t_down, lambda e: e["event"] == "pilot" and "gone" in e["message"])
     figures["pilot_token_lost_s"] = (gone["w"] - t_down) if gone else None  # zenoh's lease, via the router
 
     # ---- fault 2: the router SIGKILLed, restarted 1 s later
-    time.sleep(1.0)
+    time.sleep(0.5)
     t_kill = time.time()
     run.stop("router", signal.SIGKILL)
     time.sleep(1.0)
     run.start_router()
     t_back = time.time()
-    time.sleep(3.0)
+    run.wait_for(lambda: first_after(run.states("routed"), t_back), 10, "states after the router restart")
+    time.sleep(0.3)
     direct, routed = run.states("direct"), run.states("routed")
     fallback2 = first_after(direct, t_kill, lambda s: s["status"] == "fallback")
-    resumed2 = first_after(routed, t_back)
-    assert resumed2 is not None, "no state reached the client host after the router restarted"
     figures["router_fallback_delay_s"] = (fallback2["w"] - t_kill) if fallback2 else None
-    figures["router_resume_s"] = resumed2["w"] - t_back
+    figures["router_resume_s"] = first_after(routed, t_back)["w"] - t_back
     figures["lost_router"] = lost_between(routed, t_kill, t_back)
 
     record_log = run.stop("record")
     print("\nnetns figures:", json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in figures.items()}))
     print("recorder:", record_log.strip().splitlines()[-1])
-    assert figures["fallback_delay_s"] <= LEASE_S + 0.5, figures
+    assert figures["fallback_delay_s"] <= FALLBACK_BOUND_S, figures
     assert figures["resume_s"] <= RESUME_BOUND_S, figures
     assert figures["router_resume_s"] <= RESUME_BOUND_S, figures
     assert fallback2 is not None, "the server did not fall back when the router (and so the pilot) went"

@@ -28,7 +28,7 @@ import socket
 import sys
 import time
 
-from flexflight.clients.connection import add_connection_arguments
+from flexflight.clients.connection import add_connection_arguments, add_lease_argument
 from flexflight.clients.pilot import mapping as PM
 from flexflight.clients.pilot import pilot_model as PMOD
 from flexflight.clients.pilot import tasks as T
@@ -84,10 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                  help="cockpit ahead of the CG, for the n_z estimate when the server has no nz_cockpit_g "
                       "(default 25 m)")
     s.add_argument("--id", dest="pilot_id", help="pilot id for the liveliness token (default host-pid)")
-    add_quantity(s, "--lease", "time", "s", dest="lease_ms", store_unit="ms", aliases={"--lease-ms": "ms"},
-                 default=1000.0, help="zenoh lease this station announces: a hung station or a lost link puts the "
-                                      "server in fallback after at most this long (default 1000 ms; zenoh's own is "
-                                      "10 s; a --zenoh-config lease wins)")
+    add_lease_argument(s, 1000.0, "a hung station or a lost link puts the server in fallback after at most "
+                                  "this long")
     s.add_argument("--duration", type=quantity("time", "s"), metavar="VALUE[s]", help="quit after this much time")
     s.add_argument("--headless", action="store_true", help="no window (same as SDL_VIDEODRIVER=dummy)")
     s.add_argument("--screenshot", metavar="PNG", help="save the display to PNG when quitting")

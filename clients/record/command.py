@@ -31,7 +31,7 @@ import os
 import time
 
 from flexflight.clients import record_web  # noqa: E402
-from flexflight.clients.connection import add_connection_arguments  # noqa: E402
+from flexflight.clients.connection import add_connection_arguments, add_lease_argument  # noqa: E402
 from flexflight.clients.presence import ServerPresence  # noqa: E402
 from flexflight.clients.record.intake import Inbox, StateQueue  # noqa: E402
 from flexflight.clients.record.rrdfile import repair  # noqa: E402
@@ -70,6 +70,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="bounded receive queue, states (default %(default)s; when full the oldest are dropped, "
                            "seen as seq gaps)")
     what.add_argument("-q", "--quiet", action="store_true", help="print only the final summary")
+    # Short, as the pilot's: after a cut link the far end must drop this session before it accepts the
+    # recorder's re-connection (one session per client), so a 10 s lease kept the recorder out 10 s.
+    add_lease_argument(what, 1000.0, "after a cut link, the server or router drops this session that long after "
+                                     "the cut and so accepts the recorder's re-connection")
 
 
 def run(args) -> int:
