@@ -10,6 +10,7 @@ and faults are in tests/test_netns.py.
 
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
@@ -202,3 +203,23 @@ def test_router_stops_cleanly(tmp_path):
     time.sleep(0.2)
     assert router.stop() == 0
     assert "stopped (SIGTERM)" in router.log_text()
+
+
+def test_router_lease_keep_alives_and_retry(tmp_path):
+    """The router announces a 1 s lease with 10 keep-alives (a cut session is dropped and its queue flushed
+    within 0.1 s after it), re-connects every 0.1-0.25 s; --lease sets it, a file's lease wins."""
+    from flexflight.server.router_cmd import router_config
+    from flexflight.server.zenoh_config import RECONNECT_RETRY
+
+    def get(config, key):
+        return json.loads(config.get_json(key))
+
+    c = router_config()
+    assert (get(c, "transport/link/tx/lease"), get(c, "transport/link/tx/keep_alive")) == (1000, 10)
+    assert get(c, "connect/retry") == {**RECONNECT_RETRY, "period_increase_factor": 2.0}
+    assert get(router_config(lease_ms=2500.0), "transport/link/tx/lease") == 2500
+    f = tmp_path / "lease.json5"
+    f.write_text('{ mode: "router", transport: { link: { tx: { lease: 3000 } } } }')
+    assert get(router_config(config_file=f), "transport/link/tx/lease") == 3000
+    proc = _router_cli("--lease", "50ms")
+    assert proc.returncode == 2 and "too short" in proc.stderr, proc.stderr
