@@ -208,7 +208,7 @@ def test_claims_need_a_token_and_respect_rank(server_process):
 
 def test_authority_under_secure(tmp_path):
     """With --secure an observer can neither take authority nor fly; the pilot role can."""
-    from tests.test_secure import start_secure
+    from tests.secure_sessions import start_secure
 
     handle = start_secure(tmp_path, tmp_path / "cfg")
     try:

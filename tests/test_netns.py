@@ -234,7 +234,7 @@ def test_secure_across_the_router_from_another_host(lab, tmp_path):
     """--secure router between the namespaces: only the pilot's credentials command, by put or publisher."""
     from flexflight.server import gen_secure_config as G
     from flexflight.server import protocol as P
-    from tests.test_secure import creds
+    from tests.secure_sessions import creds
 
     cfg = tmp_path / "cfg"
     run = Run(lab, tmp_path, secure_dir=cfg)
@@ -255,7 +255,7 @@ def test_secure_across_the_router_from_another_host(lab, tmp_path):
 
     def attack(who, how, argv, ids_from) -> dict:
         log = tmp_path / f"attack-{len(results)}.log"
-        proc = lab.popen("cli", PY + ["tests.netns_attack", "--connect", lab.router_endpoint("cli"), "--key", keys.cmd,
+        proc = lab.popen("cli", PY + ["tests.secure_sessions", "--connect", lab.router_endpoint("cli"), "--key", keys.cmd,
                                        "--ids-from", str(ids_from), "--n", str(n), "--how", how, *argv], log)  # fmt: skip
         proc.wait(60)
         time.sleep(0.3)

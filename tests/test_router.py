@@ -24,7 +24,7 @@ from flexflight.server import gen_secure_config as G
 from flexflight.server import protocol as P
 from tests.conftest import REPO, free_port, start_server
 from tests.router_proc import start_router
-from tests.test_secure import (
+from tests.secure_sessions import (
     N_ATTACK,
     Watch,
     attack_ids,
@@ -163,7 +163,7 @@ def test_secure_router_strangers_command_nothing(secure_router, who, how):
 
 
 def _server_creds(cfg):
-    from tests.test_secure import load_json5
+    from tests.secure_sessions import load_json5
 
     usrpwd = load_json5(cfg / "server.json5")["transport"]["auth"]["usrpwd"]
     return usrpwd["user"], usrpwd["password"]
