@@ -4,6 +4,7 @@
     kill_group(proc)                           # SIGKILL the child's group and reap it
     free_port()                                # a free TCP port on 127.0.0.1
     start_server(log_dir, *args, name=...)     # `flexflight serve`, waits for its first state
+    start_router(log_dir, endpoint, *args)     # `flexflight router`, waits for its ready line
 """
 
 from __future__ import annotations
@@ -58,9 +59,16 @@ def spawn_cli(verb: str, *args: str, log_path: Path | None = None, **kw) -> subp
         kw.setdefault("stderr", subprocess.PIPE)
         kw.setdefault("text", True)
         return subprocess.Popen(cli_argv(verb, *args), start_new_session=True, **kw)
+    return popen_logged(cli_argv(verb, *args), log_path, **kw)
+
+
+def popen_logged(argv: list[str], log_path: Path, env: dict[str, str] | None = None, **kw) -> subprocess.Popen:
+    """argv in its own process group (killable as a whole, no stray Ctrl-C), output to log_path."""
+    kw.setdefault("cwd", REPO)
+    kw.setdefault("stdin", subprocess.DEVNULL)
     with open(log_path, "wb") as log:
-        return subprocess.Popen(cli_argv(verb, *args), stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                                **kw)
+        return subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                env={**os.environ, **(env or {})}, **kw)
 
 
 def run_with_terminal_stderr(argv: list[str], cwd, timeout: float = 120.0) -> tuple[int, bytes]:
@@ -95,12 +103,37 @@ def free_port() -> int:
 
 
 @dataclass
-class ServerHandle:
+class LoggedProcess:
+    """A child in its own process group, its output in log_path."""
+
     proc: subprocess.Popen
+    log_path: Path
+
+    def log_text(self) -> str:
+        try:
+            return self.log_path.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = STOP_TIMEOUT_S) -> int:
+        """Signal it, wait; SIGKILL the group if it hangs. Returns the exit code."""
+        if self.proc.poll() is None:
+            try:
+                self.proc.send_signal(sig)
+                return self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+        return self.proc.wait(timeout_s)
+
+
+@dataclass
+class ServerHandle(LoggedProcess):
     endpoint: str
     prefix: str
     name: str
-    log_path: Path
     args: list[str] = field(default_factory=list)
 
     @property
@@ -119,15 +152,6 @@ class ServerHandle:
         kwargs.setdefault("timeout_s", 10.0)
         return Client(connect=[self.endpoint], prefix=self.prefix, name=self.name, **kwargs)
 
-    def log_text(self) -> str:
-        try:
-            return self.log_path.read_text(errors="replace")
-        except OSError:
-            return ""
-
-    def running(self) -> bool:
-        return self.proc.poll() is None
-
     def wait_ready(self, timeout_s: float = READY_TIMEOUT_S) -> None:
         """Until the server is alive and its loop answers `info`; raises with its log if it died."""
         from flexflight.clients.client import ClientError
@@ -145,15 +169,6 @@ class ServerHandle:
                 time.sleep(0.2)
         raise RuntimeError(f"server not ready within {timeout_s:g} s:\n{self.log_text()[-3000:]}")
 
-    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = STOP_TIMEOUT_S) -> int:
-        """Signal the server, wait; SIGKILL the group if it hangs. Returns the exit code."""
-        if self.proc.poll() is None:
-            try:
-                self.proc.send_signal(sig)
-                return self.proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-        return self.proc.wait(timeout_s)
 
 
 def start_server(
@@ -184,17 +199,8 @@ def start_server(
                 argv += ["--listen", endpoint]
         argv += list(extra_args)
         log_path = log_dir / f"server-{name}-{uuid.uuid4().hex[:6]}.log"
-        with open(log_path, "wb") as log:
-            proc = subprocess.Popen(
-                argv,
-                cwd=REPO,
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,  # its own group: killable as a whole, no stray Ctrl-C
-                env={**os.environ, **(env or {})},
-            )
-        handle = ServerHandle(proc, endpoint, prefix, name, log_path, argv)
+        proc = popen_logged(argv, log_path, env)
+        handle = ServerHandle(proc, log_path, endpoint, prefix, name, argv)
         if not wait:
             return handle
         try:
@@ -211,3 +217,20 @@ def start_server(
     raise AssertionError("unreachable")
 
 
+@dataclass
+class RouterHandle(LoggedProcess):
+    endpoint: str
+
+
+def start_router(log_dir: Path, endpoint: str, *extra: str, listen: bool = True) -> RouterHandle:
+    """`flexflight router --listen endpoint ...`; waits for its ready line (listen False: a config file's)."""
+    argv = cli_argv("router", *(["--listen", endpoint] if listen else []), *extra)
+    log_path = log_dir / f"router-{uuid.uuid4().hex[:6]}.log"
+    handle = RouterHandle(popen_logged(argv, log_path), log_path, endpoint)
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while "ready" not in handle.log_text():
+        if not handle.running() or time.monotonic() > deadline:
+            handle.stop(signal.SIGKILL)
+            raise RuntimeError(f"router not ready:\n{handle.log_text()[-2000:]}")
+        time.sleep(0.05)
+    return handle

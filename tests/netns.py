@@ -21,7 +21,7 @@ import subprocess
 import uuid
 from pathlib import Path
 
-from tests.conftest import REPO
+from tests.helpers import popen_logged
 
 ROLES = ("srv", "rtr", "cli")
 SUBNET_BASE = "10.200"
@@ -120,10 +120,7 @@ class Lab:
 
     def popen(self, role: str, argv: list[str], log_path: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
         """A process inside a namespace, output to log_path, its own process group (killed at close)."""
-        with open(log_path, "wb") as log:
-            proc = subprocess.Popen(["ip", "netns", "exec", self.ns[role], *argv], cwd=REPO, stdin=subprocess.DEVNULL,
-                                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                                    env={**os.environ, **(env or {})})  # fmt: skip
+        proc = popen_logged(["ip", "netns", "exec", self.ns[role], *argv], log_path, env)
         self._procs.append(proc)
         return proc
 

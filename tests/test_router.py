@@ -23,7 +23,7 @@ import zenoh
 from flexflight.server import gen_secure_config as G
 from flexflight.server import protocol as P
 from tests.conftest import REPO, free_port, start_server
-from tests.router_proc import start_router
+from tests.helpers import start_router
 from tests.secure_sessions import (
     N_ATTACK,
     Watch,
