@@ -38,8 +38,9 @@ ROUTER_MODE = "router"
 ROUTER_LEASE_MS = 1000
 # Keep-alives per lease.  zenoh closing a session whose link died (the cut pilot's) first flushes what it
 # had queued for it, waiting up to one keep-alive interval: with zenoh's 4 per 10 s lease the cut pilot's
-# token went 2.5 s after its lease; 10 per 1 s lease bounds that at 0.1 s.
-ROUTER_KEEP_ALIVE = 10
+# token went 2.5 s after its lease; 20 per 1 s lease bound that at 50 ms (an idle link's keep-alive
+# every 50 ms is a few bytes).
+ROUTER_KEEP_ALIVE = 20
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

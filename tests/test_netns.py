@@ -51,8 +51,9 @@ CLI = PY + ["flexflight.server.cli"]
 RESUME_BOUND_S = 1.0
 # The server falls back when the router withdraws the cut pilot's token: the pilot's lease after its
 # last command (50 Hz), plus the router's flush of what it had queued for the pilot (at most one of its
-# keep-alive intervals), plus scheduling slack on a loaded 2-core machine.
-FALLBACK_BOUND_S = LEASE_S + ROUTER_LEASE_MS / ROUTER_KEEP_ALIVE / 1e3 + 0.2
+# keep-alive intervals), plus scheduling slack for three processes on a loaded 2-core machine (measured
+# 1.04-1.17 s).  zenoh's own keep-alives would make it lease + 2.5 s.
+FALLBACK_BOUND_S = LEASE_S + ROUTER_LEASE_MS / ROUTER_KEEP_ALIVE / 1e3 + 0.3
 
 
 def read_probe(path: Path, events: bool = False) -> list[dict]:

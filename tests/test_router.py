@@ -24,18 +24,7 @@ from flexflight.server import gen_secure_config as G
 from flexflight.server import protocol as P
 from tests.conftest import REPO, free_port, start_server
 from tests.helpers import start_router
-from tests.secure_sessions import (
-    N_ATTACK,
-    Watch,
-    attack_ids,
-    count_commands,
-    creds,
-    fresh_ids,
-    publish_commands,
-    put_commands,
-    raw_session,
-    wait_ready,
-)
+from tests import secure_sessions as S
 
 pytestmark = pytest.mark.timeout(120)
 NAME = "rtplane"
@@ -106,9 +95,9 @@ def secure_router(tmp_path_factory):
     try:
         handle = start_server(root, "--secure", "--zenoh-config", str(cfg / "server.json5"),
                               name=NAME, prefix=prefix, wait=False, endpoint=endpoint)  # fmt: skip
-        wait_ready(handle, cfg / "observer.json5")
+        S.wait_ready(handle, cfg / "observer.json5")
         pilot = handle.client(zenoh_config=str(cfg / "pilot.json5"))
-        watch = Watch(handle, cfg / "observer.json5")
+        watch = S.Watch(handle, cfg / "observer.json5")
         watch.states.get(5.0)
         yield handle, router, cfg, pilot, watch
     finally:
@@ -122,15 +111,15 @@ def secure_router(tmp_path_factory):
 
 def test_secure_router_pilot_commands_by_put_and_publisher(secure_router):
     handle, _, cfg, pilot, watch = secure_router
-    session = raw_session(handle.endpoint, "client", *creds(cfg, "pilot"))
+    session = S.raw_session(handle.endpoint, "client", *S.creds(cfg, "pilot"))
     try:
-        ids, matched = fresh_ids(), []
-        published = count_commands(watch, pilot, lambda: matched.append(publish_commands(session, handle.keys.cmd, ids)))
-        put = count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, fresh_ids()))
+        ids, matched = S.fresh_ids(), []
+        published = S.count_commands(watch, pilot, lambda: matched.append(S.publish_commands(session, handle.keys.cmd, ids)))
+        put = S.count_commands(watch, pilot, lambda: S.put_commands(session, handle.keys.cmd, S.fresh_ids()))
     finally:
         session.close()
     assert matched == [True]
-    assert published == (N_ATTACK, N_ATTACK) and put == (N_ATTACK, N_ATTACK), (published, put)
+    assert published == (S.N_ATTACK, S.N_ATTACK) and put == (S.N_ATTACK, S.N_ATTACK), (published, put)
     assert pilot.pause()["status"] == P.STATUS_PAUSED
     assert pilot.resume()["status"] == P.STATUS_RUNNING
 
@@ -140,39 +129,38 @@ def test_secure_router_pilot_commands_by_put_and_publisher(secure_router):
 def test_secure_router_strangers_command_nothing(secure_router, who, how):
     handle, _, cfg, pilot, watch = secure_router
     if who == "observer":
-        args = ("client", *creds(cfg, "observer"))
+        args = ("client", *S.creds(cfg, "observer"))
     elif who == "anonymous-peer":
         args = ("peer",)
     elif who == "wrong-password":
-        user, password = creds(cfg, "pilot")
+        user, password = S.creds(cfg, "pilot")
         args = ("peer", user, password[:-1] + ("A" if password[-1] != "A" else "B"))
     else:  # the server's own role at the router may not command either
         user, password = _server_creds(cfg)
         args = ("client", user, password)
-    ids = attack_ids()
-    session = raw_session(handle.endpoint, *args)
+    ids = S.attack_ids()
+    session = S.raw_session(handle.endpoint, *args)
     try:
         if how == "put":
-            received = count_commands(watch, pilot, lambda: put_commands(session, handle.keys.cmd, ids))
+            received = S.count_commands(watch, pilot, lambda: S.put_commands(session, handle.keys.cmd, ids))
         else:
-            received = count_commands(watch, pilot, lambda: publish_commands(session, handle.keys.cmd, ids, 0.5))
+            received = S.count_commands(watch, pilot, lambda: S.publish_commands(session, handle.keys.cmd, ids, 0.5))
     finally:
         session.close()
-    assert received == (0, 0), f"{who} via {how}: {received[1]} of {N_ATTACK} applied"
+    assert received == (0, 0), f"{who} via {how}: {received[1]} of {S.N_ATTACK} applied"
     assert watch.seen(ids) == 0
 
 
 def _server_creds(cfg):
-    from tests.secure_sessions import load_json5
 
-    usrpwd = load_json5(cfg / "server.json5")["transport"]["auth"]["usrpwd"]
+    usrpwd = S.load_json5(cfg / "server.json5")["transport"]["auth"]["usrpwd"]
     return usrpwd["user"], usrpwd["password"]
 
 
 def test_secure_router_clients_are_refused_without_credentials(secure_router):
     handle, *_ = secure_router
     with pytest.raises(zenoh.ZError):
-        raw_session(handle.endpoint, mode="client").close()
+        S.raw_session(handle.endpoint, mode="client").close()
 
 
 def _router_cli(*args: str) -> subprocess.CompletedProcess:
@@ -206,8 +194,8 @@ def test_router_stops_cleanly(tmp_path):
 
 
 def test_router_lease_keep_alives_and_retry(tmp_path):
-    """The router announces a 1 s lease with 10 keep-alives (a cut session is dropped and its queue flushed
-    within 0.1 s after it), re-connects every 0.1-0.25 s; --lease sets it, a file's lease wins."""
+    """The router announces a 1 s lease with 20 keep-alives (a cut session is dropped and its queue flushed
+    within 50 ms after it), re-connects every 0.1-0.25 s; --lease sets it, a file's lease wins."""
     from flexflight.server.router_cmd import router_config
     from flexflight.server.zenoh_config import RECONNECT_RETRY
 
@@ -215,7 +203,7 @@ def test_router_lease_keep_alives_and_retry(tmp_path):
         return json.loads(config.get_json(key))
 
     c = router_config()
-    assert (get(c, "transport/link/tx/lease"), get(c, "transport/link/tx/keep_alive")) == (1000, 10)
+    assert (get(c, "transport/link/tx/lease"), get(c, "transport/link/tx/keep_alive")) == (1000, 20)
     assert get(c, "connect/retry") == {**RECONNECT_RETRY, "period_increase_factor": 2.0}
     assert get(router_config(lease_ms=2500.0), "transport/link/tx/lease") == 2500
     f = tmp_path / "lease.json5"
