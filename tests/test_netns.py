@@ -226,6 +226,7 @@ def test_link_down_lease_fallback_resume_and_router_restart(lab, tmp_path):
     # The router's restart took the server out of the recorder's sight: that run's recording was completed,
     # and it goes on in run-2.rrd (same recording id), the gap counted there.
     files = sorted(tmp_path.glob("run*.rrd"))
+    print("recorder files:", [f.name for f in files])
     assert files and files[0].name == "run-2.rrd" and (tmp_path / "run.rrd").exists(), files
     for f in files:
         verify_rrd(f)
