@@ -103,8 +103,12 @@ RUNTIME_THREADS = "(rx: (worker_threads: 4), net: (worker_threads: 2))"
 ROUTER_RUNTIME_THREADS = "(rx: (worker_threads: 8), net: (worker_threads: 4))"
 
 
+_OURS = "FLEXFLIGHT_ZENOH_RUNTIME"  # what we set (children inherit it; a router child still takes its own)
+
+
 def spare_threads(spec: str = RUNTIME_THREADS) -> None:
-    os.environ.setdefault("ZENOH_RUNTIME", spec)
+    if os.environ.get("ZENOH_RUNTIME") in (None, os.environ.get(_OURS)):
+        os.environ["ZENOH_RUNTIME"] = os.environ[_OURS] = spec
 
 
 def fast_reconnect(config: zenoh.Config) -> None:

@@ -11,11 +11,13 @@ and faults are in tests/test_netns.py.
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import subprocess
 import sys
 import time
 import uuid
+from pathlib import Path
 
 import pytest
 import zenoh
@@ -189,11 +191,15 @@ def test_router_refuses_unsafe_or_wrong_configs(tmp_path):
 def test_router_stops_cleanly(tmp_path):
     router = start_router(tmp_path, f"tcp/127.0.0.1:{free_port()}")
     time.sleep(0.2)
+    tasks = Path(f"/proc/{router.proc.pid}/task")
+    if tasks.is_dir():  # zenoh took the spare link threads (ZENOH_RUNTIME) from `flexflight router`
+        names = {(t / "comm").read_text().strip() for t in tasks.iterdir()}
+        assert {f"net-{i}" for i in range(4)} <= names, sorted(names)
     assert router.stop() == 0
     assert "stopped (SIGTERM)" in router.log_text()
 
 
-def test_router_lease_keep_alives_and_retry(tmp_path):
+def test_router_lease_keep_alives_and_retry(tmp_path, monkeypatch):
     """The router announces a 1 s lease with 20 keep-alives (a cut session is dropped and its queue flushed
     within 50 ms after it), re-connects every 0.1-0.25 s; --lease sets it, a file's lease wins."""
     from flexflight.server.router_cmd import router_config
@@ -211,3 +217,16 @@ def test_router_lease_keep_alives_and_retry(tmp_path):
     assert get(router_config(config_file=f), "transport/link/tx/lease") == 3000
     proc = _router_cli("--lease", "50ms")
     assert proc.returncode == 2 and "too short" in proc.stderr, proc.stderr
+
+    # Spare zenoh threads: ours unless the user set ZENOH_RUNTIME; a router child of a client takes its own.
+    from flexflight.server import zenoh_config as Z
+
+    for name in ("ZENOH_RUNTIME", "FLEXFLIGHT_ZENOH_RUNTIME"):
+        monkeypatch.delenv(name, raising=False)
+    Z.client_config()
+    assert os.environ["ZENOH_RUNTIME"] == Z.RUNTIME_THREADS
+    router_config()
+    assert os.environ["ZENOH_RUNTIME"] == Z.ROUTER_RUNTIME_THREADS
+    monkeypatch.setenv("ZENOH_RUNTIME", "(rx: (worker_threads: 3))")
+    router_config()
+    assert os.environ["ZENOH_RUNTIME"] == "(rx: (worker_threads: 3))"
