@@ -128,11 +128,20 @@ def server_config(listen=None, connect=None, config_file=None) -> zenoh.Config:
     for key, (zenoh_default, ours) in SERVER_LIMITS.items():
         if json.loads(config.get_json(key)) == zenoh_default:
             _insert(config, key, ours)
+    if json.loads(config.get_json("transport/link/tx/keep_alive")) == ZENOH_DEFAULT_KEEP_ALIVE:
+        lease_ms = json.loads(config.get_json("transport/link/tx/lease"))
+        _insert(config, "transport/link/tx/keep_alive", max(ZENOH_DEFAULT_KEEP_ALIVE, lease_ms // FLUSH_WAIT_MS))
     return config
 
 
 ZENOH_DEFAULT_LEASE_MS = 10_000
+ZENOH_DEFAULT_KEEP_ALIVE = 4
 MIN_LEASE_MS = 100
+# The server's keep-alive interval, its lease unchanged (clients drop a silent server after zenoh's
+# 10 s).  Closing the session of a client whose link was cut, zenoh first flushes what it had queued for
+# it, waiting up to one keep-alive interval: at zenoh's 2.5 s a cut pilot's token (and the fallback)
+# went up to 2.5 s after the pilot's lease; 50 ms bounds that (idle links only: states keep busy ones).
+FLUSH_WAIT_MS = 50
 
 
 def set_lease(config: zenoh.Config, lease_ms: int | None, keep_alive: int = 4) -> None:
