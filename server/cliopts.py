@@ -11,6 +11,8 @@ Options: one spelling per meaning (see the helpers below):
     -o/--out PATH           every output path
     --vehicle NAME|FILE     a shipped vehicle by name or a file (+ --variant)
     -q/--quiet              no progress, only results (every verb has it)
+    --listen/--connect/--zenoh-config/--secure
+                            every verb that listens (serve, router)
     dimensional options     named for the quantity, value with an optional unit:
                             --altitude 5000ft, --altitude 1524 (bare: SI, m),
                             --duration 2min, --duration 30 (bare: s);
@@ -121,6 +123,36 @@ def add_vehicle(parser, with_variant: bool = True, help: str | None = None) -> N
                         help=help or f"shipped vehicle name ({names}) or a vehicle file (default: waszak_schmidt_b1)")
     if with_variant:
         parser.add_argument("--variant", help="vehicle variant inside the file (default: the file's default_variant)")
+
+
+def add_zenoh_network(parser, connect_help: str, secure_help: str) -> None:
+    """--listen/--connect/--zenoh-config/--secure, spelled and defaulted alike for every verb that listens."""
+    from flexflight.server import protocol as P
+
+    parser.add_argument(
+        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
+    )
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help=connect_help)
+    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
+    parser.add_argument(
+        "--secure",
+        action="store_true",
+        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
+        f"with default deny ({secure_help})",
+    )
+
+
+def secure_config_ok(verb: str, config, config_file: str | None, keys=None) -> bool:
+    """--secure's check: True with its warnings printed, or False with the one-line refusal printed (exit 2)."""
+    from flexflight.server.security import SecurityConfigError, require_secure
+
+    try:
+        for warning in require_secure(config, config_file, keys):
+            print(f"flexflight {verb}: warning: {warning}", file=sys.stderr)
+    except SecurityConfigError as e:
+        print(f"flexflight {verb}: {e}", file=sys.stderr)
+        return False
+    return True
 
 
 class Progress:

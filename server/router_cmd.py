@@ -28,7 +28,7 @@ import threading
 import time
 
 from flexflight.server import protocol as P
-from flexflight.server.cliopts import add_quantity
+from flexflight.server.cliopts import add_quantity, add_zenoh_network, secure_config_ok
 
 ROUTER_MODE = "router"
 
@@ -44,17 +44,8 @@ ROUTER_KEEP_ALIVE = 20
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--listen", action="append", metavar="ENDPOINT", help=f"zenoh listen endpoint, repeatable (default {P.DEFAULT_ENDPOINT})"
-    )
-    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="another router to connect to, repeatable")
-    parser.add_argument("--zenoh-config", metavar="FILE", help="full zenoh JSON5 configuration (auth, ACL, TLS)")
-    parser.add_argument(
-        "--secure",
-        action="store_true",
-        help="refuse to start unless --zenoh-config enables user/password authentication and access control "
-        "with default deny (`flexflight gen-secure-config --router ENDPOINT` writes one)",
-    )
+    add_zenoh_network(parser, "another router to connect to, repeatable",
+                      "`flexflight gen-secure-config --router ENDPOINT` writes one")
     add_quantity(parser, "--lease", "time", "s", dest="lease_ms", store_unit="ms", default=float(ROUTER_LEASE_MS),
                  help="zenoh lease the router announces: a session whose link to it is cut drops it and "
                       "re-connects after at most this long (default 1 s; zenoh's own is 10 s; a --zenoh-config "
@@ -94,15 +85,8 @@ def run(args: argparse.Namespace) -> int:
     except ZenohConfigError as e:
         print(f"flexflight router: {e}", file=sys.stderr)
         return 2
-    if args.secure:
-        from flexflight.server.security import SecurityConfigError, require_secure
-
-        try:
-            for warning in require_secure(config, args.zenoh_config):
-                print(f"flexflight router: warning: {warning}", file=sys.stderr)
-        except SecurityConfigError as e:
-            print(f"flexflight router: {e}", file=sys.stderr)
-            return 2
+    if args.secure and not secure_config_ok("router", config, args.zenoh_config):
+        return 2
 
     stop = threading.Event()
     reason: list[str] = []

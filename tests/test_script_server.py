@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from flexflight.clients import maneuvers as M
-from tests.helpers import REPO
+from tests.helpers import REPO, interrupt_after_first_line, spawn_cli
 
 pytestmark = pytest.mark.timeout(180)
 DOUBLET = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
@@ -20,6 +20,15 @@ DOUBLET = REPO / "examples" / "maneuvers" / "elevator_doublet.yaml"
 def run_script(srv, maneuver, out, *extra, timeout=120):
     return subprocess.run([sys.executable, "-m", "flexflight.server.cli", "script", str(maneuver), *srv.cli_args(),
                            "--out", str(out), *extra], cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def fly_text(srv, tmp_path, name, text, *extra, timeout=120):
+    """Maneuver `text` written to NAME.yaml and flown to NAME.npz/.csv; the run must succeed. (file, stdout)"""
+    f = tmp_path / f"{name}.yaml"
+    f.write_text(text)
+    proc = run_script(srv, f, tmp_path / name, *extra, timeout=timeout)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return f, proc.stdout
 
 
 def test_lockstep_doublet(server_process, tmp_path):
@@ -74,13 +83,10 @@ def test_lockstep_script_resumes_a_server_it_found_in_fallback(server_process, t
 
 
 def test_realtime_maneuver(server_process, tmp_path):
-    srv = server_process(name="scriptrt")
-    f = tmp_path / "rt.yaml"
-    f.write_text("name: rt step\nclock: realtime\ncommand_rate: 50 Hz\nsegments:\n"
-                 "  - {type: step, channel: throttle, amplitude: 0.05, duration: 1 s}\n"
-                 "  - {type: step, channel: elevator, amplitude: -0.5 deg, duration: 0.5 s}\n")
-    proc = run_script(srv, f, tmp_path / "rt")
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    fly_text(server_process(name="scriptrt"), tmp_path, "rt",
+             "name: rt step\nclock: realtime\ncommand_rate: 50 Hz\nsegments:\n"
+             "  - {type: step, channel: throttle, amplitude: 0.05, duration: 1 s}\n"
+             "  - {type: step, channel: elevator, amplitude: -0.5 deg, duration: 0.5 s}\n")
     d = np.load(tmp_path / "rt.npz")
     assert d["tau"][-1] == pytest.approx(1.5, abs=0.01)
     assert len(d["tau"]) > 1000
@@ -105,14 +111,12 @@ def test_bad_file_and_no_server(tmp_path):
 def test_sweep_compare_linear_and_bode(server_process, tmp_path):
     """A short log sweep: the server's response against the trimmed linear model (lead's server.analysis)."""
     srv = server_process(name="scriptsweep")
-    f = tmp_path / "sweep.yaml"
-    f.write_text("name: short sweep\nclock: lockstep\ncommand_rate: 100 Hz\nsettle: 0.5 s\nsegments:\n"
-                 "  - {type: sweep, channel: elevator, amplitude: 0.25 deg, f0: 0.3 Hz, f1: 3 Hz, duration: 12 s}\n"
-                 "  - {type: hold, duration: 3 s}\n")
     png = tmp_path / "bode.png"
-    proc = run_script(srv, f, tmp_path / "sweep", "--compare-linear", "--bode", str(png), timeout=150)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    print("\n" + proc.stdout)
+    sweep = ("name: short sweep\nclock: lockstep\ncommand_rate: 100 Hz\nsettle: 0.5 s\nsegments:\n"
+             "  - {type: sweep, channel: elevator, amplitude: 0.25 deg, f0: 0.3 Hz, f1: 3 Hz, duration: 12 s}\n"
+             "  - {type: hold, duration: 3 s}\n")
+    f, stdout = fly_text(srv, tmp_path, "sweep", sweep, "--compare-linear", "--bode", str(png), timeout=150)
+    print("\n" + stdout)
     assert png.stat().st_size > 10_000
     from flexflight.clients import script as S
 
@@ -129,24 +133,12 @@ def test_sweep_compare_linear_and_bode(server_process, tmp_path):
 
 
 def test_sigint_keeps_what_was_flown(server_process, tmp_path):
-    import os
-    import signal
-    import time
-
     srv = server_process(name="scriptint")
     f = tmp_path / "long.yaml"
     f.write_text("clock: realtime\nsegments:\n  - {type: step, channel: elevator, amplitude: 0.2 deg, duration: 30 s}\n")
-    proc = subprocess.Popen([sys.executable, "-m", "flexflight.server.cli", "script", str(f), *srv.cli_args(),
-                             "--out", str(tmp_path / "long")], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        assert proc.stdout.readline().startswith("long:")
-        time.sleep(1.5)
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    proc = spawn_cli("script", str(f), *srv.cli_args(), "--out", str(tmp_path / "long"), stderr=subprocess.STDOUT)
+    line, out = interrupt_after_first_line(proc, 1.5)
+    assert line.startswith("long:"), line + out
     assert proc.returncode == 130, out
     assert "wrote what was flown" in out
     d = np.load(tmp_path / "long.npz")
