@@ -255,25 +255,33 @@ def test_secure_across_the_router_from_another_host(lab, tmp_path):
     base = time.time_ns() // 1000 + 10**9  # far above the pilot's ids: one applied would show at once
     results, n = {}, 30
 
-    def attack(who, how, argv, ids_from) -> dict:
-        log = tmp_path / f"attack-{len(results)}.log"
+    def launch(who, how, argv, ids_from) -> tuple:
+        log = tmp_path / f"attack-{who.replace(' ', '-')}-{how}.log"
         proc = lab.popen("cli", PY + ["tests.secure_sessions", "--connect", lab.router_endpoint("cli"), "--key", keys.cmd,
                                        "--ids-from", str(ids_from), "--n", str(n), "--how", how, *argv], log)  # fmt: skip
-        proc.wait(60)
-        time.sleep(0.3)
-        seen = {s["cmd_id"] for s in run.states("routed")} & set(range(ids_from, ids_from + n))
-        out = json.loads(log.read_text().strip().splitlines()[-1])
-        results[(who, how)] = {**out, "applied": len(seen)}
-        return results[(who, how)]
+        return who, how, proc, log, ids_from
 
-    for i, (who, argv) in enumerate(attackers.items()):
-        for j, how in enumerate(("put", "publisher")):
-            r = attack(who, how, argv, base + (2 * i + j) * 1000)
-            assert r["applied"] == 0, (who, how, r)
-    # Control, last (its ids lock the station's out): the pilot's credentials from the same host land both ways.
+    def collect(*launched) -> list[dict]:
+        for *_, proc, _, _ in launched:
+            proc.wait(90)
+        time.sleep(0.3)
+        states = run.states("routed")
+        for who, how, _, log, ids_from in launched:
+            seen = {s["cmd_id"] for s in states} & set(range(ids_from, ids_from + n))
+            results[(who, how)] = {**json.loads(log.read_text().strip().splitlines()[-1]), "applied": len(seen)}
+        return [results[(who, how)] for who, how, *_ in launched]
+
+    # The strangers all at once (their id ranges apart), each by put and by a declared publisher.
+    collect(*(launch(who, how, argv, base + (2 * i + j) * 1000)
+              for i, (who, argv) in enumerate(attackers.items()) for j, how in enumerate(("put", "publisher"))))
+    for (who, how), r in results.items():
+        assert r["applied"] == 0, (who, how, r)
+    for who in ("anonymous peer", "observer"):  # sessions that open: their commands were really tried
+        assert results[(who, "put")]["opened"] and results[(who, "publisher")]["matched"] is False, results
+    # Control, last and one at a time (later ids make earlier ones stale): the pilot's credentials land both ways.
     pilot = ["--mode", "client", "--user", pilot_user, f"--password={pilot_password}"]
-    by_put = attack("pilot", "put", pilot, base + 10**6)
-    by_pub = attack("pilot", "publisher", pilot, base + 2 * 10**6)
+    [by_put] = collect(launch("pilot", "put", pilot, base + 10**6))
+    [by_pub] = collect(launch("pilot", "publisher", pilot, base + 2 * 10**6))
     print("\nsecure across the router:", {f"{w} {h}": (r["opened"], r["matched"], r["applied"]) for (w, h), r in results.items()})
     assert by_put["applied"] > 0 and by_pub["applied"] > 0 and by_pub["matched"] is True, results
     run.stop("record")
