@@ -130,8 +130,11 @@ class Lab:
         self.run(self.ns["rtr"], "ip", "link", "set", self.rtr_dev[side], "down")
 
     def link_up(self, side: str) -> None:
-        self.run(self.ns[side], "ip", "link", "set", self.dev[side], "up")
+        """The cable back: the router's end first, so side's end comes up with carrier at once (up
+        before its peer, it would send into a dead veth for a moment, and a connect() SYN lost there
+        costs TCP's 1 s SYN retransmission: an artefact of the two commands, not of the network)."""
         self.run(self.ns["rtr"], "ip", "link", "set", self.rtr_dev[side], "up")
+        self.run(self.ns[side], "ip", "link", "set", self.dev[side], "up")
 
 
 def _kill(proc: subprocess.Popen) -> None:
