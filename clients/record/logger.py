@@ -25,6 +25,7 @@ import time
 import numpy as np
 import rerun as rr
 
+from flexflight.clients.record import air
 from flexflight.clients.record.columns import (
     Pending, RowBuffer, elastic_columns, euler_to_quat_xyzw, numeric_items, scalars_column, send, sim_times)
 from flexflight.clients.record.layout import ARRAY_DEFAULTS, ARRAYS, NAMED_SERIES, TIMELINE, VECTORS, Outline
@@ -70,6 +71,7 @@ class StateLogger:
         self._next_t = {k: -math.inf for k in self._decimate}
         self._t = np.empty(capacity)
         self._cols: dict[str, RowBuffer] = {}
+        self._air = air.AirArrows(capacity)
         self._pending: dict[str, Pending] = {}
         self._rows = 0
         self._n_modes: int | None = None
@@ -135,6 +137,7 @@ class StateLogger:
         rr.Transform3D.columns(translation=one, quaternion=np.array([[0.0, 0.0, 0.0, 1.0]]))
         rr.Points3D.columns(positions=one)
         elastic_columns(np.zeros((1, 1, 2, 3)))
+        air.arrow_columns(*air.gust_arrows([[[0.0, 0.0, 1.0]]]))
         rr.BarChart(np.zeros(2), abscissa=np.arange(1.0, 3.0))
         rr.TextLog("warm-up", level="INFO")
 
@@ -185,6 +188,7 @@ class StateLogger:
             self.flush()
         i = self._rows
         self._t[i] = t
+        self._air.put(i, state)
         try:
             for entity, fields, _ in VECTORS:
                 self._put(entity, i, [state[f] for f in fields])
@@ -349,10 +353,12 @@ class StateLogger:
 
     def _log_decimated(self, t: np.ndarray, keep: np.ndarray) -> None:
         pos = self._cols["position/ned"].data
-        euler = self._cols["attitude/euler"].data
+        euler, wind = self._cols["attitude/euler"].data, self._cols["wind/ned"].data
         rows = self._pick("pose", t, keep)
         if rows.size:
             self._emit("world/airplane", "pose", t[rows], (pos[rows], euler_to_quat_xyzw(euler[rows])))
+            for entity, arrays in self._air.arrows(rows, euler, wind):
+                self._emit(entity, "arrows", t[rows], arrays)
             eta_col = self._cols.get("modes/eta")
             o = self.outline
             if o is not None and o.mode_shapes_m is not None and eta_col is not None and eta_col.present[rows].all():

@@ -1,4 +1,4 @@
-"""A seeded random generator usable inside numba kernels: xoshiro256** + Box-Muller.
+"""A seeded random generator usable inside numba kernels: xoshiro256** + inverse-CDF normals.
 
 numba's own np.random keeps one hidden generator per thread, shared by every
 simulation in the process; lockstep runs and ensembles need a generator that
@@ -49,30 +49,43 @@ def _rotl(x, k):
 
 
 @kernel
+def _xoshiro(s0, s1, s2, s3):
+    """xoshiro256** on a state held in registers: (output, new state)."""
+    result = _rotl(s1 * np.uint64(5), 7) * np.uint64(9)
+    t = s1 << np.uint64(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = _rotl(s3, 45)
+    return result, s0, s1, s2, s3
+
+
+@kernel
 def next_u64(s):
     """xoshiro256**: the next 64-bit output, state advanced in place."""
-    result = _rotl(s[1] * np.uint64(5), 7) * np.uint64(9)
-    t = s[1] << np.uint64(17)
-    s[2] ^= s[0]
-    s[3] ^= s[1]
-    s[1] ^= s[2]
-    s[0] ^= s[3]
-    s[2] ^= t
-    s[3] = _rotl(s[3], 45)
-    return result
+    r, s[0], s[1], s[2], s[3] = _xoshiro(s[0], s[1], s[2], s[3])
+    return r
+
+
+@kernel
+def _unit(bits):
+    """(0, 1) from the top 53 bits, offset by half a unit so 0 never occurs (through int64: an
+    unsigned conversion costs x86 more instructions)."""
+    return (float(np.int64(bits >> np.uint64(11))) + 0.5) * (1.0 / 9007199254740992.0)
 
 
 @kernel
 def uniform(s):
-    """Uniform in (0, 1): the top 53 bits, offset by half a unit so 0 never occurs."""
-    return (float(next_u64(s) >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+    """Uniform in (0, 1)."""
+    return _unit(next_u64(s))
 
 
 # Acklam's rational approximation of the inverse normal CDF (P. J. Acklam,
 # "An algorithm for computing the inverse normal cumulative distribution
 # function", 2003): relative error below 1.15e-9 everywhere; the central
-# region (95 % of draws) needs no transcendental function, which makes a
-# normal deviate about 3x cheaper than Box-Muller here.
+# region (95 % of draws) needs no transcendental function.
 _A = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
       -3.066479806614716e01, 2.506628277459239e00)
 _B = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
@@ -98,6 +111,30 @@ def inverse_normal_cdf(p):
 
 
 @kernel
+def _normal(s0, s1, s2, s3):
+    """One normal from a state in registers (the inverse CDF of one uniform): (value, new state)."""
+    bits, s0, s1, s2, s3 = _xoshiro(s0, s1, s2, s3)
+    return inverse_normal_cdf(_unit(bits)), s0, s1, s2, s3
+
+
+@kernel
 def normal(s):
-    """Standard normal deviate: the inverse CDF of one uniform (one uniform per deviate)."""
-    return inverse_normal_cdf(uniform(s))
+    """Standard normal deviate: the inverse CDF of one uniform (one output per deviate)."""
+    x, s[0], s[1], s[2], s[3] = _normal(s[0], s[1], s[2], s[3])
+    return x
+
+
+@kernel
+def fill_normals_at(s, out, start, count):
+    """out[start:start + count] = the next normals (the state in registers meanwhile)."""
+    s0, s1, s2, s3 = s[0], s[1], s[2], s[3]
+    for k in range(start, start + count):
+        x, s0, s1, s2, s3 = _normal(s0, s1, s2, s3)
+        out[k] = x
+    s[0], s[1], s[2], s[3] = s0, s1, s2, s3
+
+
+@kernel
+def fill_normals(s, out):
+    """out[:] = the next out.size normals, in order."""
+    fill_normals_at(s, out, 0, out.shape[0])
