@@ -21,7 +21,7 @@ import subprocess
 import uuid
 from pathlib import Path
 
-from tests.conftest import REPO
+from tests.helpers import popen_logged
 
 ROLES = ("srv", "rtr", "cli")
 SUBNET_BASE = "10.200"
@@ -120,10 +120,7 @@ class Lab:
 
     def popen(self, role: str, argv: list[str], log_path: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
         """A process inside a namespace, output to log_path, its own process group (killed at close)."""
-        with open(log_path, "wb") as log:
-            proc = subprocess.Popen(["ip", "netns", "exec", self.ns[role], *argv], cwd=REPO, stdin=subprocess.DEVNULL,
-                                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                                    env={**os.environ, **(env or {})})  # fmt: skip
+        proc = popen_logged(["ip", "netns", "exec", self.ns[role], *argv], log_path, env)
         self._procs.append(proc)
         return proc
 
@@ -133,8 +130,11 @@ class Lab:
         self.run(self.ns["rtr"], "ip", "link", "set", self.rtr_dev[side], "down")
 
     def link_up(self, side: str) -> None:
-        self.run(self.ns[side], "ip", "link", "set", self.dev[side], "up")
+        """The cable back: the router's end first, so side's end comes up with carrier at once (up
+        before its peer, it would send into a dead veth for a moment, and a connect() SYN lost there
+        costs TCP's 1 s SYN retransmission: an artefact of the two commands, not of the network)."""
         self.run(self.ns["rtr"], "ip", "link", "set", self.rtr_dev[side], "up")
+        self.run(self.ns[side], "ip", "link", "set", self.dev[side], "up")
 
 
 def _kill(proc: subprocess.Popen) -> None:
