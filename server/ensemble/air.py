@@ -28,9 +28,7 @@ import numpy as np
 from flexflight.server.core import state as S
 from flexflight.server.core.wind import gust as G
 from flexflight.server.core.wind import loop as L
-from flexflight.server.core.wind import discrete
 from flexflight.server.core.wind.field import GUST_AXES, WindField, check_gust
-from flexflight.server.core.wind.prng import rng_state
 from flexflight.server.core.wind.turbulence import Turbulence, TurbulenceSettings
 
 
@@ -105,15 +103,10 @@ def member_field(vehicle, member, x0: np.ndarray, dt: float, designs: dict | Non
 def _seeded(designs: dict, settings: TurbulenceSettings, altitude: float, airspeed: float, span: float,
             dt: float) -> Turbulence:
     """Turbulence.build for this seed from a cached design: the same generator start and initial draw."""
-    unseeded = dataclasses.replace(settings, seed=0)
-    key = (unseeded, altitude, airspeed, span, dt)
+    key = (dataclasses.replace(settings, seed=0), altitude, airspeed, span, dt)
     if key not in designs:
-        designs[key] = Turbulence.build(unseeded, altitude, airspeed, span, dt)
-    t = designs[key]
-    rng = rng_state(settings.seed)
-    x = discrete.initial_state(t.disc, rng)
-    return Turbulence(settings, t.intensity, t.airspeed_mps, t.altitude_m, t.span_m, t.dt, t.disc, x, rng,
-                      np.zeros_like(t.scratch), t.disc.C @ x)
+        designs[key] = Turbulence.build(key[0], altitude, airspeed, span, dt)
+    return designs[key].with_seed(settings)
 
 
 def start_gust(field: WindField, member, x0: np.ndarray) -> dict:

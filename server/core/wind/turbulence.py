@@ -63,12 +63,23 @@ class Turbulence:
                                   settings.scale_m)
         filters = spectra.linear_filters(settings.model, inten.sigma_mps, inten.scale_m, airspeed_mps, span_m)
         disc = discrete.discretize(*discrete.continuous_system(filters), dt)
+        return cls._started(settings, inten, airspeed_mps, altitude_m, span_m, dt, disc)
+
+    @classmethod
+    def _started(cls, settings, inten, airspeed_mps, altitude_m, span_m, dt, disc) -> Turbulence:
+        """Designed filters started from settings.seed: a stationary initial state drawn from its generator."""
         rng = rng_state(settings.seed)
         x = discrete.initial_state(disc, rng)
         y = disc.C @ x
         scratch = np.zeros(x.size + disc.Ld.shape[1] + 1)
         return cls(settings, inten, float(airspeed_mps), float(altitude_m), float(span_m), float(dt), disc, x, rng,
                    scratch, y)
+
+    def with_seed(self, settings: TurbulenceSettings) -> Turbulence:
+        """The same filters (designed for these settings but the seed) started afresh from settings.seed:
+        what build(settings, ...) gives, without designing the filters again."""
+        return self._started(settings, self.intensity, self.airspeed_mps, self.altitude_m, self.span_m, self.dt,
+                             self.disc)
 
     def kernel_args(self) -> tuple:
         """The arguments of discrete.filter_step after the state x."""
