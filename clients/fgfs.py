@@ -38,6 +38,7 @@ import time
 from flexflight.clients.connection import add_connection_arguments
 from flexflight.clients.pacing import Ticker
 from flexflight.server.cliopts import quantity
+from flexflight.server.core.frames import body_to_ned
 
 FG_NET_FDM_VERSION = 24
 # FGNetFDM v24: version, pad | lon lat alt (double) | agl phi theta psi alpha beta | phidot thetadot psidot vcas
@@ -71,15 +72,6 @@ def geodetic(north_m: float, east_m: float, ref: tuple[float, float, float]) -> 
     mid = 0.5 * (lat0 + lat)  # east distance measured on the mean parallel (mid-latitude rule)
     r_n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * math.sin(mid) ** 2)  # prime vertical
     return lat, lon0 + east_m / (r_n * math.cos(mid))
-
-
-def body_to_ned(v, phi, theta, psi):
-    u, vv, w = v
-    cf, sf, ct, st, cp, sp = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
-    n = ct * cp * u + (sf * st * cp - cf * sp) * vv + (cf * st * cp + sf * sp) * w
-    e = ct * sp * u + (sf * st * sp + cf * cp) * vv + (cf * st * sp - sf * cp) * w
-    d = -st * u + sf * ct * vv + cf * ct * w
-    return n, e, d
 
 
 def euler_rates(omega, phi, theta):

@@ -16,6 +16,7 @@ from flexflight.server.core import eom, flat
 from flexflight.server.core import inputs as I
 from flexflight.server.core import state as S
 from flexflight.server.core.cockpit import nz_cockpit_g
+from flexflight.server.core.frames import body_to_ned
 from flexflight.server.core.params import S_GRAVITY
 from flexflight.server.core.wind.field import WindField
 from flexflight.server.vehicle import Vehicle, control_limits, core_params, envelope_bounds
@@ -134,14 +135,7 @@ class Simulation:
         """The air's velocity at the CG relative to the ground, NED (C_nb wind_body)."""
         if not self.wind.active:  # still air: the wind channels are zero (calm())
             return np.zeros(3)
-        # scalar math: numpy's per-element overhead dominates for a 3x3 product, and this runs every step
-        phi, theta, psi = self.x[S.EULER].tolist()
-        wx, wy, wz = self.u_applied[self._wind].tolist()
-        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-        cp, sp = math.cos(psi), math.sin(psi)
-        return np.array([ct * cp * wx + (sf * st * cp - cf * sp) * wy + (cf * st * cp + sf * sp) * wz,
-                         ct * sp * wx + (sf * st * sp + cf * cp) * wy + (cf * st * sp - sf * cp) * wz,
-                         -st * wx + sf * ct * wy + cf * ct * wz])
+        return np.array(body_to_ned(self.u_applied[self._wind].tolist(), *self.x[S.EULER].tolist()))
 
     @property
     def wind_body_mps(self) -> np.ndarray:
@@ -190,7 +184,7 @@ class Simulation:
         snap["sensors"]["nz_cockpit_g"] = self.nz_cockpit_g()
         snap["controls"] = {w: float(v) for w, v in zip(self.wire_names, self.u_applied)}
         snap["wind_ned_mps"] = self.wind_ned_mps().tolist()
-        snap["gust_body_mps"] = self.wind.gust_body_rows() if self.wind.gust_active else []
+        snap["gust_body_mps"] = self.wind.gust_body_rows()
         return snap
 
     def fields(self) -> list[dict]:

@@ -18,6 +18,8 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
+from flexflight.server.core.frames import ned_to_body_rows
+
 ARROW_M_PER_MPS = 1.0
 WIND_RGBA = 0x3C8CFFFF  # 0xRRGGBBAA: blue, the air at the CG
 GUST_RGBA = 0xE6281EFF  # red, the discrete gust
@@ -25,20 +27,10 @@ GUST_RGBA = 0xE6281EFF  # red, the discrete gust
 _VEC3 = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
 
 
-def ned_to_body(euler: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
-    """C_bn v for rows of 3-2-1 Euler angles (rows, 3) and NED vectors (rows, 3)."""
-    phi, theta, psi = np.asarray(euler, float).T
-    n, e, d = np.asarray(v_ned, float).T
-    sf, cf, st, ct, sp, cp = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta), np.sin(psi), np.cos(psi)
-    return np.stack([ct * cp * n + ct * sp * e - st * d,
-                     (sf * st * cp - cf * sp) * n + (sf * st * sp + cf * cp) * e + sf * ct * d,
-                     (cf * st * cp + sf * sp) * n + (cf * st * sp - sf * cp) * e + cf * ct * d], axis=1)
-
-
 def wind_arrows(euler: np.ndarray, wind_ned: np.ndarray, scale: float = ARROW_M_PER_MPS) -> tuple:
     """The `arrows` arrays (origins, vectors, per-row counts, colours) of one CG arrow per row."""
     rows = len(wind_ned)
-    return (np.zeros((rows, 3)), scale * ned_to_body(euler, wind_ned), np.ones(rows, dtype=np.int64),
+    return (np.zeros((rows, 3)), scale * ned_to_body_rows(euler, wind_ned), np.ones(rows, dtype=np.int64),
             np.full(rows, WIND_RGBA, dtype=np.uint32))
 
 
